@@ -193,5 +193,5 @@ def read_tum(path: str | os.PathLike) -> Trajectory:
 def write_tum(traj: Trajectory, path: str | os.PathLike) -> None:
     lines = ["# timestamp tx ty tz qx qy qz qw"]
     for t, p, q in zip(traj.timestamps, traj.positions, traj.quaternions):
-        lines.append(f"{t:.9f} {p[0]:.9g} {p[1]:.9g} {p[2]:.9g} {q[0]:.9g} {q[1]:.9g} {q[2]:.9g} {q[3]:.9g}")
+        lines.append(f"{t:.9f} {p[0]:.12g} {p[1]:.12g} {p[2]:.12g} {q[0]:.12g} {q[1]:.12g} {q[2]:.12g} {q[3]:.12g}")
     atomic_write_text(path, "\n".join(lines) + "\n")

@@ -1,0 +1,18 @@
+"""Helpers shared by the command modules."""
+
+from __future__ import annotations
+
+from rich.console import Console
+
+console = Console(stderr=True)
+out = Console()
+
+
+def progress(**kw):
+    """A Rich progress bar on stderr (hidden when stderr is not a terminal unless forced)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    return Progress(
+        TextColumn("[progress.description]{task.description}"), BarColumn(), MofNCompleteColumn(),
+        TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=False, **kw,
+    )

@@ -1,0 +1,25 @@
+"""`topoeval example`: write a small example world to a folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from ._common import out
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("example")
+    def example_cmd(
+        folder: Path = typer.Argument(Path("example"), help="Folder to write into (created if missing)."),
+        seed: int = typer.Option(0, help="Seed of the odometry noise."),
+    ) -> None:
+        """Write an example map, ground-truth and odometry trajectories, and a graph to FOLDER."""
+        from ..example import write_example
+
+        paths = write_example(folder, seed)
+        for name, p in paths.items():
+            out.print(f"{name:>6}: {p}")
+        out.print(f"next: topoeval eval --map {paths['map']} --graph {paths['graph']} "
+                  f"--gt-traj {paths['gt']} --est-traj {paths['est']}")

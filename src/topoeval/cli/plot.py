@@ -1,0 +1,41 @@
+"""`topoeval plot`: draw a graph on its map with what the metrics found."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from . import _inputs as opt
+from ._common import console, out
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("plot")
+    def plot_cmd(
+        map: Path = opt.MAP,
+        graph: Path = opt.GRAPH,
+        out_path: Path = typer.Option(..., "--out", "-o", help="Figure file: .png, .svg or .pdf."),
+        graph_format: Optional[str] = opt.GRAPH_FORMAT,
+        gt_traj: Optional[Path] = opt.GT,
+        est_traj: Optional[Path] = opt.EST,
+        config: Optional[Path] = opt.CONFIG,
+        set_: Optional[list[str]] = opt.SET,
+        resolution: Optional[float] = opt.RESOLUTION,
+        origin: Optional[str] = opt.ORIGIN,
+        grey_as: str = opt.GREY,
+        free_thresh: Optional[float] = opt.FREE_T,
+        occupied_thresh: Optional[float] = opt.OCC_T,
+    ) -> None:
+        """Draw the graph on the map: components coloured, edges crossing obstacles red, uncovered free
+        space shaded orange, failed navigation starts (x) and goals (+) marked."""
+        from ..metrics import evaluate
+        from ..plot import plot_result
+
+        occ_map, g, gt, est, cfg, inputs = opt.load_inputs(map, graph, graph_format, gt_traj, est_traj, config, set_,
+                                                           resolution, origin, grey_as, free_thresh, occupied_thresh)
+        with console.status("evaluating"):
+            result = evaluate(g, occ_map, gt, est, cfg, inputs=inputs)
+        plot_result(result, occ_map, out_path)
+        out.print(f"figure written to {out_path}")

@@ -1,0 +1,104 @@
+"""The ground-truth map prepared for the metrics: blocked cells, free regions, exact shortest paths."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+from scipy import ndimage, sparse
+
+from ..maps import OccupancyMap
+from . import _kernels as k
+
+# 4-connectivity: free regions never connect through a diagonal pinch
+_FOUR = ndimage.generate_binary_structure(2, 1)
+
+
+@dataclass(eq=False)
+class GridWorld:
+    """An occupancy map with the metric-specific view of it.
+
+    blocked: (H, W) uint8, 1 where a path may not go (occupied, unknown unless `unknown_as="free"`,
+    and, with inflation, cells whose centre lies within the robot radius of a blocked cell's centre).
+    """
+
+    map: OccupancyMap
+    unknown_as: str = "occupied"
+    inflate_radius: float = 0.0
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @cached_property
+    def raw_blocked(self) -> np.ndarray:
+        """Blocked cells before inflation (what edges are checked against)."""
+        return np.ascontiguousarray(self.map.blocked_mask(self.unknown_as).astype(np.uint8))  # type: ignore[arg-type]
+
+    @cached_property
+    def blocked(self) -> np.ndarray:
+        """Blocked cells for navigation paths (inflated when asked)."""
+        b = self.raw_blocked
+        if self.inflate_radius > 0 and b.any():
+            dist = ndimage.distance_transform_edt(b == 0) * self.map.resolution
+            b = (dist <= self.inflate_radius).astype(np.uint8)
+        return np.ascontiguousarray(b)
+
+    @cached_property
+    def regions(self) -> tuple[np.ndarray, int]:
+        """Labels (H, W) int32 of 4-connected free regions of `blocked` (0 = blocked), and their count."""
+        labels, n = ndimage.label(self.blocked == 0, structure=_FOUR)
+        return labels.astype(np.int32), int(n)
+
+    @cached_property
+    def raw_regions(self) -> tuple[np.ndarray, int]:
+        labels, n = ndimage.label(self.raw_blocked == 0, structure=_FOUR)
+        return labels.astype(np.int32), int(n)
+
+    def to_cells(self, xy: np.ndarray) -> np.ndarray:
+        """(N, 2+) world metres -> (N, 2) float cell coordinates (u = col, v = row)."""
+        return np.ascontiguousarray(self.map.world_to_cell_continuous(np.asarray(xy, float)[:, :2]))
+
+    def region_at(self, xy: np.ndarray, raw: bool = False) -> np.ndarray:
+        """Region label of the cell under each world point (0 when blocked or outside)."""
+        labels = (self.raw_regions if raw else self.regions)[0]
+        rc = self.map.world_to_cell(np.asarray(xy, float)[:, :2])
+        inside = (rc[:, 0] >= 0) & (rc[:, 0] < labels.shape[0]) & (rc[:, 1] >= 0) & (rc[:, 1] < labels.shape[1])
+        out = np.zeros(len(rc), np.int32)
+        out[inside] = labels[rc[inside, 0], rc[inside, 1]]
+        return out
+
+    def segments_blocked(self, a: np.ndarray, b: np.ndarray, *, inflated: bool = False) -> np.ndarray:
+        """(M,) bool: does the world segment a[i]-b[i] leave free space?"""
+        if len(a) == 0:
+            return np.zeros(0, bool)
+        grid = self.blocked if inflated else self.raw_blocked
+        return k.segments_blocked(grid, self.to_cells(a), self.to_cells(b))
+
+    # --- exact shortest paths ---------------------------------------------------------------
+    def visibility_graph(self, region: int | None = None):
+        """Convex corners (C, 2) in cells, their quadrants, and the reduced visibility graph (CSR)."""
+        key = ("vis", region)
+        if key not in self._cache:
+            mask = None if region is None else self.regions[0] == region
+            corners, quad = k.convex_corners(self.blocked, mask)
+            n = len(corners)
+            if n:
+                bits = k.corner_visibility(self.blocked, corners, quad)
+                vis = np.unpackbits(bits, axis=1, count=n, bitorder="little").astype(bool)
+                a, b = np.nonzero(vis)
+                w = np.hypot(*(corners[a] - corners[b]).T)
+                m = sparse.coo_matrix((np.r_[w, w], (np.r_[a, b], np.r_[b, a])), shape=(n, n)).tocsr()
+                m.sort_indices()
+                csr = (m.indptr.astype(np.int64), m.indices.astype(np.int64), m.data.astype(np.float64))
+            else:
+                csr = (np.zeros(1, np.int64), np.zeros(0, np.int64), np.zeros(0))
+            self._cache[key] = (corners, quad, csr)
+        return self._cache[key]
+
+    def shortest_path_lengths(self, starts: np.ndarray, goals: np.ndarray, region: int | None = None) -> np.ndarray:
+        """Exact any-angle shortest obstacle-free path lengths (metres; inf when none) between world points."""
+        if len(starts) == 0:
+            return np.zeros(0)
+        corners, quad, (indptr, indices, weights) = self.visibility_graph(region)
+        d = k.pair_shortest_paths(self.blocked, corners, quad, indptr, indices, weights,
+                                  self.to_cells(starts), self.to_cells(goals))
+        return d * self.map.resolution
