@@ -133,45 +133,172 @@ def segment_blocked(blocked, ax, ay, bx, by):
         t = tn
 
 
+# Clearance below which the exact walk takes over, and the length of one exact piece, in cells.
+_JUMP_MIN = 2.0
+_PIECE = 3.0
+
+
+def clearance(blocked: np.ndarray) -> np.ndarray:
+    """(H, W) float32 lower bound, in cells, on the distance from any point of a cell to any blocked
+    cell (or the grid's outside): the chessboard distance between centres (never more than the
+    Euclidean one, and much faster to compute) less sqrt(2)."""
+    from scipy import ndimage
+
+    pad = np.zeros((blocked.shape[0] + 2, blocked.shape[1] + 2), dtype=bool)
+    pad[1:-1, 1:-1] = blocked == 0
+    d = ndimage.distance_transform_cdt(pad, metric="chessboard")[1:-1, 1:-1]
+    return np.ascontiguousarray((d - math.sqrt(2.0)).astype(np.float32))
+
+
+@njit(cache=True)
+def segment_blocked_fast(blocked, clear, ax, ay, bx, by):
+    """`segment_blocked`, skipping ahead through open space.
+
+    Freedom is pointwise, so a segment is free exactly when all of its pieces are: pieces within a
+    disc known to be free (radius `clear`) are skipped, the rest are walked exactly.
+    """
+    dx = bx - ax
+    dy = by - ay
+    length = math.sqrt(dx * dx + dy * dy)
+    if length <= 2.0 * _PIECE:
+        return segment_blocked(blocked, ax, ay, bx, by)
+    h, w = blocked.shape
+    t = 0.0
+    px, py = ax, ay
+    while True:
+        c = int(math.floor(px))
+        r = int(math.floor(py))
+        cl = clear[r, c] if 0 <= r < h and 0 <= c < w else -1.0
+        if cl > _JUMP_MIN:
+            t += (cl - 1.0) / length
+            if t >= 1.0:
+                return False
+        else:
+            t1 = min(1.0, t + _PIECE / length)
+            qx = bx if t1 >= 1.0 else ax + t1 * dx
+            qy = by if t1 >= 1.0 else ay + t1 * dy
+            if segment_blocked(blocked, px, py, qx, qy):
+                return True
+            if t1 >= 1.0:
+                return False
+            t = t1
+        px = ax + t * dx
+        py = ay + t * dy
+
+
 @njit(cache=True, parallel=True)
-def segments_blocked(blocked, a, b):
+def segments_blocked(blocked, clear, a, b):
     """(M,) bool: segment_blocked for each row of the (M, 2) endpoint arrays a, b."""
     m = a.shape[0]
     out = np.zeros(m, dtype=np.bool_)
     for i in prange(m):
-        out[i] = segment_blocked(blocked, a[i, 0], a[i, 1], b[i, 0], b[i, 1])
+        out[i] = segment_blocked_fast(blocked, clear, a[i, 0], a[i, 1], b[i, 0], b[i, 1])
     return out
 
 
 @njit(cache=True, parallel=True)
-def coverage_mask(blocked, region, points, radius):
+def coverage_blocks(blocked, clear, region, points, radius, block, cand_ptr, cand_idx):
     """Cells of `region` whose centre is visible (free segment) from some point within `radius`.
 
-    points: (K, 2) viewpoints in cell units; radius in cells. Returns an (H, W) bool array.
+    The grid is cut into `block` x `block` tiles; tile i tests only its candidate viewpoints
+    cand_idx[cand_ptr[i]:cand_ptr[i + 1]], nearest first, and stops at the first that sees the
+    cell. points: (K, 2) in cell units; radius in cells. Returns an (H, W) bool array.
     """
     h, w = region.shape
     covered = np.zeros((h, w), dtype=np.bool_)
+    nbx = (w + block - 1) // block
+    nby = (h + block - 1) // block
     r2 = radius * radius
-    for k in prange(points.shape[0]):
-        px = points[k, 0]
-        py = points[k, 1]
-        if _point_blocked(blocked, _snap(px), _snap(py)):
+    for tile in prange(nbx * nby):
+        lo = cand_ptr[tile]
+        hi = cand_ptr[tile + 1]
+        if lo == hi:
             continue
-        r0 = max(0, int(math.floor(py - radius - 0.5)))
-        r1 = min(h - 1, int(math.ceil(py + radius - 0.5)))
-        c0 = max(0, int(math.floor(px - radius - 0.5)))
-        c1 = min(w - 1, int(math.ceil(px + radius - 0.5)))
-        for r in range(r0, r1 + 1):
+        ty = tile // nbx
+        tx = tile % nbx
+        last = lo  # the viewpoint that saw the previous cell: neighbours usually see the same one
+        for r in range(ty * block, min(h, (ty + 1) * block)):
             cy = r + 0.5
-            for c in range(c0, c1 + 1):
-                if covered[r, c] or not region[r, c]:
+            for c in range(tx * block, min(w, (tx + 1) * block)):
+                if not region[r, c]:
                     continue
                 cx = c + 0.5
-                if (cx - px) ** 2 + (cy - py) ** 2 > r2:
-                    continue
-                if not segment_blocked(blocked, px, py, cx, cy):
-                    covered[r, c] = True
+                for jj in range(lo - 1, hi):
+                    j = last if jj < lo else jj
+                    if jj == last:
+                        continue
+                    p = cand_idx[j]
+                    px = points[p, 0]
+                    py = points[p, 1]
+                    if (cx - px) ** 2 + (cy - py) ** 2 > r2:
+                        continue
+                    if not segment_blocked_fast(blocked, clear, px, py, cx, cy):
+                        covered[r, c] = True
+                        last = j
+                        break
     return covered
+
+
+@njit(cache=True, parallel=True)
+def tile_candidates(points, h, w, block, reach):
+    """For each `block` x `block` tile of an (h, w) grid, the points within `reach` cells of its
+    centre, nearest first, as CSR arrays (ptr, idx)."""
+    nbx = (w + block - 1) // block
+    nby = (h + block - 1) // block
+    nt = nbx * nby
+    k = points.shape[0]
+    # points bucketed by tile (points outside the grid go to the nearest edge tile)
+    ptile = np.empty(k, dtype=np.int64)
+    for i in range(k):
+        tx = min(max(int(math.floor(points[i, 0] / block)), 0), nbx - 1)
+        ty = min(max(int(math.floor(points[i, 1] / block)), 0), nby - 1)
+        ptile[i] = ty * nbx + tx
+    order = np.argsort(ptile, kind="mergesort")
+    start = np.searchsorted(ptile[order], np.arange(nt + 1))
+    span = int(math.ceil(reach / block)) + 1
+    r2 = reach * reach
+    counts = np.zeros(nt, dtype=np.int64)
+    for t in prange(nt):
+        ty = t // nbx
+        tx = t % nbx
+        cx = (tx + 0.5) * block
+        cy = (ty + 0.5) * block
+        n = 0
+        for yy in range(max(0, ty - span), min(nby, ty + span + 1)):
+            for xx in range(max(0, tx - span), min(nbx, tx + span + 1)):
+                u = yy * nbx + xx
+                for j in range(start[u], start[u + 1]):
+                    p = order[j]
+                    if (points[p, 0] - cx) ** 2 + (points[p, 1] - cy) ** 2 <= r2:
+                        n += 1
+        counts[t] = n
+    ptr = np.zeros(nt + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum(counts)
+    idx = np.empty(ptr[nt], dtype=np.int64)
+    for t in prange(nt):
+        if counts[t] == 0:
+            continue
+        ty = t // nbx
+        tx = t % nbx
+        cx = (tx + 0.5) * block
+        cy = (ty + 0.5) * block
+        d = np.empty(counts[t])
+        ids = np.empty(counts[t], dtype=np.int64)
+        n = 0
+        for yy in range(max(0, ty - span), min(nby, ty + span + 1)):
+            for xx in range(max(0, tx - span), min(nbx, tx + span + 1)):
+                u = yy * nbx + xx
+                for j in range(start[u], start[u + 1]):
+                    p = order[j]
+                    dd = (points[p, 0] - cx) ** 2 + (points[p, 1] - cy) ** 2
+                    if dd <= r2:
+                        d[n] = dd
+                        ids[n] = p
+                        n += 1
+        o = np.argsort(d, kind="mergesort")
+        for j in range(n):
+            idx[ptr[t] + j] = ids[o[j]]
+    return ptr, idx
 
 
 # --- exact any-angle shortest paths -----------------------------------------------------------
@@ -208,7 +335,7 @@ def _tangent(quad, dx, dy):
 
 
 @njit(cache=True, parallel=True)
-def corner_visibility(blocked, corners, quad):
+def corner_visibility(blocked, clear, corners, quad):
     """Bit-packed upper-triangular visibility among corners, for pairs tangent at both ends."""
     n = corners.shape[0]
     nbytes = (n + 7) // 8
@@ -222,7 +349,7 @@ def corner_visibility(blocked, corners, quad):
             dy = corners[b, 1] - ay
             if not _tangent(qa, dx, dy) or not _tangent(quad[b], dx, dy):
                 continue
-            if not segment_blocked(blocked, ax, ay, corners[b, 0], corners[b, 1]):
+            if not segment_blocked_fast(blocked, clear, ax, ay, corners[b, 0], corners[b, 1]):
                 bits[a, b >> 3] |= np.uint8(1 << (b & 7))
     return bits
 
@@ -265,27 +392,14 @@ def _heap_pop(hk, hv, size):
     return key, val, size
 
 
-@njit(cache=True)
-def _visible_corners(blocked, corners, quad, px, py, out):
-    """Indices of corners visible from point p (tangent at the corner end); returns count."""
-    k = 0
-    for c in range(corners.shape[0]):
-        dx = px - corners[c, 0]
-        dy = py - corners[c, 1]
-        if not _tangent(quad[c], dx, dy):
-            continue
-        if not segment_blocked(blocked, px, py, corners[c, 0], corners[c, 1]):
-            out[k] = c
-            k += 1
-    return k
-
-
 @njit(cache=True, parallel=True)
-def pair_shortest_paths(blocked, corners, quad, indptr, indices, weights, starts, goals):
+def pair_shortest_paths(blocked, clear, corners, quad, indptr, indices, weights, starts, goals):
     """Exact any-angle shortest path length for each (start, goal) pair (cell units; inf if none).
 
-    A* on the reduced visibility graph (CSR: indptr, indices, weights) of the convex corners,
-    with the start and goal joined to the corners they see.
+    A* on the reduced visibility graph (CSR: indptr, indices, weights) of the convex corners. The
+    start is joined lazily to the corners it sees, in increasing order of |s-c| + |c-g| (the least
+    cost of a path through c), and only while that is below the best path found; whether a corner
+    sees the goal is tested when the corner is settled.
     """
     n = corners.shape[0]
     m = starts.shape[0]
@@ -293,38 +407,42 @@ def pair_shortest_paths(blocked, corners, quad, indptr, indices, weights, starts
     for i in prange(m):
         sx, sy = starts[i, 0], starts[i, 1]
         gx, gy = goals[i, 0], goals[i, 1]
-        if not segment_blocked(blocked, sx, sy, gx, gy):
+        if not segment_blocked_fast(blocked, clear, sx, sy, gx, gy):
             out[i] = math.sqrt((gx - sx) ** 2 + (gy - sy) ** 2)
             continue
         if n == 0:
             continue
-        vis = np.empty(n, dtype=np.int64)
-        ks = _visible_corners(blocked, corners, quad, sx, sy, vis)
-        if ks == 0:
-            continue
-        gvis = np.empty(n, dtype=np.int64)
-        kg = _visible_corners(blocked, corners, quad, gx, gy, gvis)
-        if kg == 0:
-            continue
-        to_goal = np.full(n, np.inf)
-        for j in range(kg):
-            c = gvis[j]
-            to_goal[c] = math.sqrt((gx - corners[c, 0]) ** 2 + (gy - corners[c, 1]) ** 2)
+        ds = np.empty(n)
+        hg = np.empty(n)
+        for c in range(n):
+            ds[c] = math.sqrt((sx - corners[c, 0]) ** 2 + (sy - corners[c, 1]) ** 2)
+            hg[c] = math.sqrt((gx - corners[c, 0]) ** 2 + (gy - corners[c, 1]) ** 2)
+        order = np.argsort(ds + hg)
+        nxt = 0  # next start candidate in `order`
         dist = np.full(n, np.inf)
         done = np.zeros(n, dtype=np.bool_)
-        cap = indices.shape[0] + ks + 1
+        cap = indices.shape[0] + n + 1
         hk = np.empty(cap, dtype=np.float64)
         hv = np.empty(cap, dtype=np.int64)
         size = 0
-        for j in range(ks):
-            c = vis[j]
-            d = math.sqrt((sx - corners[c, 0]) ** 2 + (sy - corners[c, 1]) ** 2)
-            if d < dist[c]:
-                dist[c] = d
-                hgt = math.sqrt((gx - corners[c, 0]) ** 2 + (gy - corners[c, 1]) ** 2)
-                size = _heap_push(hk, hv, size, d + hgt, c)
         best = np.inf
-        while size > 0:
+        while True:
+            top = hk[0] if size > 0 else np.inf
+            # join the start to candidates that could come before the heap's top
+            while nxt < n:
+                c = order[nxt]
+                f = ds[c] + hg[c]
+                if f > top or f >= best:
+                    break
+                nxt += 1
+                if not _tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]):
+                    continue
+                if ds[c] < dist[c] and not segment_blocked_fast(blocked, clear, sx, sy, corners[c, 0], corners[c, 1]):
+                    dist[c] = ds[c]
+                    size = _heap_push(hk, hv, size, f, c)
+                    top = hk[0]
+            if size == 0:
+                break
             f, c, size = _heap_pop(hk, hv, size)
             if f >= best:
                 break
@@ -332,9 +450,10 @@ def pair_shortest_paths(blocked, corners, quad, indptr, indices, weights, starts
                 continue
             done[c] = True
             dc = dist[c]
-            if to_goal[c] < np.inf and dc + to_goal[c] < best:
-                best = dc + to_goal[c]
             cx, cy = corners[c, 0], corners[c, 1]
+            if dc + hg[c] < best and _tangent(quad[c], gx - cx, gy - cy):
+                if not segment_blocked_fast(blocked, clear, cx, cy, gx, gy):
+                    best = dc + hg[c]
             for e in range(indptr[c], indptr[c + 1]):
                 nb = indices[e]
                 if done[nb]:
@@ -342,9 +461,62 @@ def pair_shortest_paths(blocked, corners, quad, indptr, indices, weights, starts
                 nd = dc + weights[e]
                 if nd < dist[nb]:
                     dist[nb] = nd
-                    hgt = math.sqrt((gx - corners[nb, 0]) ** 2 + (gy - corners[nb, 1]) ** 2)
-                    if size >= cap:
-                        continue  # cannot happen: each edge is pushed at most once
-                    size = _heap_push(hk, hv, size, nd + hgt, nb)
+                    size = _heap_push(hk, hv, size, nd + hg[nb], nb)
         out[i] = best
     return out
+
+
+@njit(cache=True, parallel=True)
+def graph_paths(indptr, indices, weights, edge_id, xy, edge_blocked, us, vs):
+    """Shortest path u -> v in a graph with Euclidean edge lengths, for each pair (A*, Euclidean
+    heuristic). Returns the path lengths (inf when v is unreachable) and the id of the first
+    blocked edge met walking back from v (-1 when the path is free or missing)."""
+    n = xy.shape[0]
+    m = us.shape[0]
+    lengths = np.full(m, np.inf)
+    first_blocked = np.full(m, -1, dtype=np.int64)
+    cap = indices.shape[0] + 1
+    for i in prange(m):
+        u = us[i]
+        v = vs[i]
+        if u == v:
+            lengths[i] = 0.0
+            continue
+        vx, vy = xy[v, 0], xy[v, 1]
+        dist = np.full(n, np.inf)
+        pred = np.full(n, -1, dtype=np.int64)
+        pred_e = np.full(n, -1, dtype=np.int64)
+        done = np.zeros(n, dtype=np.bool_)
+        hk = np.empty(cap, dtype=np.float64)
+        hv = np.empty(cap, dtype=np.int64)
+        dist[u] = 0.0
+        size = _heap_push(hk, hv, 0, math.sqrt((xy[u, 0] - vx) ** 2 + (xy[u, 1] - vy) ** 2), u)
+        while size > 0:
+            f, c, size = _heap_pop(hk, hv, size)
+            if done[c]:
+                continue
+            done[c] = True
+            if c == v:
+                break
+            dc = dist[c]
+            for e in range(indptr[c], indptr[c + 1]):
+                nb = indices[e]
+                if done[nb]:
+                    continue
+                nd = dc + weights[e]
+                if nd < dist[nb]:
+                    dist[nb] = nd
+                    pred[nb] = c
+                    pred_e[nb] = edge_id[e]
+                    hgt = math.sqrt((xy[nb, 0] - vx) ** 2 + (xy[nb, 1] - vy) ** 2)
+                    size = _heap_push(hk, hv, size, nd + hgt, nb)
+        if not done[v]:
+            continue
+        lengths[i] = dist[v]
+        node = v
+        while node != u:
+            if edge_blocked[pred_e[node]]:
+                first_blocked[i] = pred_e[node]
+                break
+            node = pred[node]
+    return lengths, first_blocked

@@ -59,5 +59,10 @@ def coverage_mask(world: GridWorld, viewpoints: np.ndarray, region_mask: np.ndar
     if len(viewpoints) == 0 or not region_mask.any():
         return np.zeros(region_mask.shape, bool)
     pts = world.to_cells(viewpoints)
-    return k.coverage_mask(world.raw_blocked, np.ascontiguousarray(region_mask), pts,
-                           radius_m / world.map.resolution)
+    radius = radius_m / world.map.resolution
+    block = 16
+    h, w = region_mask.shape
+    # every viewpoint within the radius of some cell of a tile, nearest to the tile's centre first
+    ptr, idx = k.tile_candidates(pts, h, w, block, radius + block * 0.7072)
+    return k.coverage_blocks(world.raw_blocked, world.raw_clear, np.ascontiguousarray(region_mask), pts, radius,
+                             block, ptr, idx)

@@ -5,10 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse import csgraph
 from scipy.spatial import cKDTree
 
+from . import _kernels as k
 from .world import GridWorld
 
 REASONS = ("empty_graph", "no_path", "path_blocked", "unreachable_goal")
@@ -83,61 +82,32 @@ def navigate(
     """
     n = len(pairs.starts)
     nv = len(positions)
-    success = np.zeros(n, bool)
-    spl = np.zeros(n)
     reason = np.full(n, None, object)
-    su = np.full(n, -1, np.int64)
-    gv = np.full(n, -1, np.int64)
-    glen = np.full(n, np.inf)
-    bedge = np.full(n, -1, np.int64)
-    if n == 0:
-        return NavOutcome(success, spl, success.copy(), spl.copy(), reason, reason.copy(), su, gv, glen, bedge)
-    if nv == 0:
+    if n == 0 or nv == 0:
         reason[:] = "empty_graph"
-        return NavOutcome(success, spl, success.copy(), spl.copy(), reason, reason.copy(), su, gv, glen, bedge)
+        none, zero, fail = np.full(n, -1, np.int64), np.zeros(n), np.zeros(n, bool)
+        return NavOutcome(fail, zero, fail, zero, reason, reason.copy(), none, none, np.full(n, np.inf), none)
     xy = positions[:, :2]
     tree = cKDTree(xy)
     d_s, su = tree.query(pairs.starts)
     d_g, gv = tree.query(pairs.goals)
     lengths = np.linalg.norm(xy[edges[:, 0]] - xy[edges[:, 1]], axis=1) if len(edges) else np.zeros(0)
-    # +1 keeps zero-length edges as edges; the index is recovered from the data
-    eid = sparse.coo_matrix((np.r_[np.arange(len(edges)), np.arange(len(edges))] + 1,
-                             (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])),
-                            shape=(nv, nv)).tocsr()
-    adj = sparse.coo_matrix((np.r_[lengths, lengths] + 1e-12,
-                             (np.r_[edges[:, 0], edges[:, 1]], np.r_[edges[:, 1], edges[:, 0]])),
-                            shape=(nv, nv)).tocsr()
-    sources = np.unique(su)
-    row_of = {int(s): i for i, s in enumerate(sources)}
-    chunk = max(1, int(2e7 // max(nv, 1)))  # bound the (sources x vertices) matrices to ~160 MB
-    for c0 in range(0, len(sources), chunk):
-        src = sources[c0:c0 + chunk]
-        dist, pred = csgraph.dijkstra(adj, directed=False, indices=src, return_predecessors=True)
-        for i in np.flatnonzero(np.isin(su, src)):
-            row = row_of[int(su[i])] - c0
-            u, v = int(su[i]), int(gv[i])
-            if not np.isfinite(pairs.gt_lengths[i]):
-                reason[i] = "unreachable_goal"
-                continue
-            if not np.isfinite(dist[row, v]):
-                reason[i] = "no_path"
-                continue
-            glen[i] = dist[row, v]  # each hop carries +1e-12: negligible
-            node = v
-            while node != u:
-                prev = int(pred[row, node])
-                e = int(eid[prev, node]) - 1
-                if edge_blocked[e]:
-                    bedge[i] = e
-                    break
-                node = prev
-            if bedge[i] >= 0:
-                reason[i] = "path_blocked"
-                continue
-            success[i] = True
-            total = d_s[i] + glen[i] + d_g[i]
-            gt = pairs.gt_lengths[i]
-            spl[i] = gt / max(gt, total)
+    rows = np.r_[edges[:, 0], edges[:, 1]].astype(np.int64)
+    cols = np.r_[edges[:, 1], edges[:, 0]].astype(np.int64)
+    ids = np.r_[np.arange(len(edges)), np.arange(len(edges))].astype(np.int64)
+    order = np.argsort(rows, kind="stable")
+    indptr = np.searchsorted(rows[order], np.arange(nv + 1)).astype(np.int64)
+    glen, bedge = k.graph_paths(indptr, cols[order], np.r_[lengths, lengths][order], ids[order],
+                                np.ascontiguousarray(xy), np.ascontiguousarray(edge_blocked, dtype=np.bool_),
+                                su.astype(np.int64), gv.astype(np.int64))
+    gt = pairs.gt_lengths
+    reason[~np.isfinite(glen)] = "no_path"
+    reason[bedge >= 0] = "path_blocked"
+    reason[~np.isfinite(gt)] = "unreachable_goal"
+    success = np.array([r is None for r in reason], dtype=bool)
+    spl = np.zeros(n)
+    total = d_s[success] + glen[success] + d_g[success]
+    spl[success] = gt[success] / np.maximum(gt[success], total)
     # strict: the legs start -> u and v -> goal must be straight and free too
     legs_free = ~world.segments_blocked(pairs.starts, xy[su], inflated=True) & \
         ~world.segments_blocked(xy[gv], pairs.goals, inflated=True)

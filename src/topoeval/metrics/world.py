@@ -43,8 +43,18 @@ class GridWorld:
         return np.ascontiguousarray(b)
 
     @cached_property
+    def raw_clear(self) -> np.ndarray:
+        return k.clearance(self.raw_blocked)
+
+    @cached_property
+    def clear(self) -> np.ndarray:
+        return self.raw_clear if self.inflate_radius <= 0 else k.clearance(self.blocked)
+
+    @cached_property
     def regions(self) -> tuple[np.ndarray, int]:
         """Labels (H, W) int32 of 4-connected free regions of `blocked` (0 = blocked), and their count."""
+        if self.inflate_radius <= 0:
+            return self.raw_regions
         labels, n = ndimage.label(self.blocked == 0, structure=_FOUR)
         return labels.astype(np.int32), int(n)
 
@@ -70,8 +80,9 @@ class GridWorld:
         """(M,) bool: does the world segment a[i]-b[i] leave free space?"""
         if len(a) == 0:
             return np.zeros(0, bool)
-        grid = self.blocked if inflated else self.raw_blocked
-        return k.segments_blocked(grid, self.to_cells(a), self.to_cells(b))
+        if inflated:
+            return k.segments_blocked(self.blocked, self.clear, self.to_cells(a), self.to_cells(b))
+        return k.segments_blocked(self.raw_blocked, self.raw_clear, self.to_cells(a), self.to_cells(b))
 
     # --- exact shortest paths ---------------------------------------------------------------
     def visibility_graph(self, region: int | None = None):
@@ -82,7 +93,7 @@ class GridWorld:
             corners, quad = k.convex_corners(self.blocked, mask)
             n = len(corners)
             if n:
-                bits = k.corner_visibility(self.blocked, corners, quad)
+                bits = k.corner_visibility(self.blocked, self.clear, corners, quad)
                 vis = np.unpackbits(bits, axis=1, count=n, bitorder="little").astype(bool)
                 a, b = np.nonzero(vis)
                 w = np.hypot(*(corners[a] - corners[b]).T)
@@ -99,6 +110,6 @@ class GridWorld:
         if len(starts) == 0:
             return np.zeros(0)
         corners, quad, (indptr, indices, weights) = self.visibility_graph(region)
-        d = k.pair_shortest_paths(self.blocked, corners, quad, indptr, indices, weights,
+        d = k.pair_shortest_paths(self.blocked, self.clear, corners, quad, indptr, indices, weights,
                                   self.to_cells(starts), self.to_cells(goals))
         return d * self.map.resolution

@@ -1,0 +1,183 @@
+"""Time every metric on a large office floor and a small map, against the original approach.
+
+The baseline is what the original evaluation notebooks did, in pure Python: an 8-connected A* per
+start-goal pair and Bresenham line checks per edge. It is timed on a subset of pairs and
+extrapolated to all of them.
+
+    python benchmarks/bench_metrics.py            # both floors
+    python benchmarks/bench_metrics.py --small    # the 600x300 map only
+"""
+
+from __future__ import annotations
+
+import argparse
+import heapq
+import math
+import time
+
+import numpy as np
+
+from topoeval.config import EvalConfig
+from topoeval.graph import TopoGraph
+from topoeval.maps import OCCUPIED, OccupancyMap
+from topoeval.metrics import evaluate
+
+
+def office_floor(width: int, height: int, resolution: float, seed: int = 0) -> OccupancyMap:
+    """Rooms of 4-8 m along corridors, 0.15 m walls, 0.9 m doors, furniture boxes."""
+    rng = np.random.default_rng(seed)
+    g = np.zeros((height, width), np.uint8)
+    wall = max(1, int(round(0.15 / resolution)))
+    door = int(round(0.9 / resolution))
+    g[:wall, :] = g[-wall:, :] = OCCUPIED
+    g[:, :wall] = g[:, -wall:] = OCCUPIED
+    corridor = int(round(2.0 / resolution))
+    y = 0
+    while y < height - 1:
+        band = int(rng.integers(int(5 / resolution), int(9 / resolution)))
+        y1 = min(height - 1, y + band)
+        g[y1 - wall:y1, :] = OCCUPIED if y1 < height - corridor else g[y1 - wall:y1, :]
+        x = 0
+        while x < width - 1:
+            room = int(rng.integers(int(4 / resolution), int(8 / resolution)))
+            x1 = min(width - 1, x + room)
+            g[y:y1, x1 - wall:x1] = OCCUPIED
+            # a door in the room's lower wall and one in its side wall
+            dx = int(rng.integers(x + wall + 1, max(x + wall + 2, x1 - door - 1)))
+            g[max(0, y1 - wall):y1, dx:dx + door] = 0
+            dy = int(rng.integers(y + wall + 1, max(y + wall + 2, y1 - door - 1)))
+            g[dy:dy + door, max(0, x1 - wall):x1] = 0
+            for _ in range(int(rng.integers(1, 4))):  # furniture
+                fw, fh = rng.integers(int(0.6 / resolution), int(1.6 / resolution), 2)
+                fx = int(rng.integers(x + wall + 2, max(x + wall + 3, x1 - fw - 2)))
+                fy = int(rng.integers(y + wall + 2, max(y + wall + 3, y1 - fh - 2)))
+                g[fy:fy + fh, fx:fx + fw] = OCCUPIED
+            x = x1
+        y = y1 + corridor
+    g[:wall, :] = g[-wall:, :] = OCCUPIED
+    g[:, :wall] = g[:, -wall:] = OCCUPIED
+    return OccupancyMap(g, resolution)
+
+
+def random_graph(m: OccupancyMap, n_vertices: int, n_edges: int, seed: int = 0) -> TopoGraph:
+    """Vertices at random free cells; each edge joins a vertex to one of its nearest neighbours."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(seed)
+    free = np.argwhere(m.grid == 0)
+    cells = free[rng.choice(len(free), n_vertices, replace=False)]
+    xy = m.cell_centers(cells[:, 0], cells[:, 1]) + rng.uniform(-0.4, 0.4, (n_vertices, 2)) * m.resolution
+    _, nn = cKDTree(xy).query(xy, k=6)
+    edges = set()
+    while len(edges) < n_edges:
+        u = int(rng.integers(n_vertices))
+        v = int(nn[u, rng.integers(1, 6)])
+        edges.add((min(u, v), max(u, v)))
+    pos = np.column_stack([xy, np.zeros(n_vertices)])
+    return TopoGraph(tuple(range(n_vertices)), pos, np.full(n_vertices, np.nan), np.array(sorted(edges)),
+                     np.full(len(edges), np.nan), frame="ground_truth")
+
+
+# --- the pure-Python baseline -----------------------------------------------------------------
+def bresenham_blocked(blocked: np.ndarray, a, b) -> bool:
+    (x0, y0), (x1, y1) = (int(a[0]), int(a[1])), (int(b[0]), int(b[1]))
+    dx, dy = abs(x1 - x0), -abs(y1 - y0)
+    sx, sy = (1 if x0 < x1 else -1), (1 if y0 < y1 else -1)
+    err = dx + dy
+    while True:
+        if blocked[y0][x0]:
+            return True
+        if x0 == x1 and y0 == y1:
+            return False
+        e2 = 2 * err
+        if e2 >= dy:
+            err += dy
+            x0 += sx
+        if e2 <= dx:
+            err += dx
+            y0 += sy
+
+
+def astar8(blocked: list, s: tuple, g: tuple) -> float:
+    h, w = len(blocked), len(blocked[0])
+    dist = {s: 0.0}
+    heap = [(math.dist(s, g), 0.0, s)]
+    while heap:
+        _, d, (r, c) = heapq.heappop(heap)
+        if (r, c) == g:
+            return d
+        if d > dist[(r, c)]:
+            continue
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                if dr == dc == 0:
+                    continue
+                nr, nc = r + dr, c + dc
+                if not (0 <= nr < h and 0 <= nc < w) or blocked[nr][nc]:
+                    continue
+                nd = d + (1.4142135623730951 if dr and dc else 1.0)
+                if nd < dist.get((nr, nc), math.inf):
+                    dist[(nr, nc)] = nd
+                    heapq.heappush(heap, (nd + math.dist((nr, nc), g), nd, (nr, nc)))
+    return math.inf
+
+
+def baseline_seconds(m: OccupancyMap, graph: TopoGraph, pairs, n_pairs: int, budget_s: float) -> tuple[float, int]:
+    """Extrapolated seconds of the baseline for all pairs and edges; and how many pairs were timed."""
+    blocked = (m.grid != 0).tolist()
+    blocked_np = m.grid != 0
+    uv = m.world_to_cell_continuous(graph.positions[:, :2])
+    t0 = time.perf_counter()
+    sample_edges = graph.edges[: min(2000, graph.num_edges)]
+    for u, v in sample_edges:
+        bresenham_blocked(blocked_np, uv[u], uv[v])
+    t_edges = (time.perf_counter() - t0) / len(sample_edges) * graph.num_edges
+    starts = m.world_to_cell(pairs.starts)
+    goals = m.world_to_cell(pairs.goals)
+    t0 = time.perf_counter()
+    done = 0
+    while done < n_pairs and (time.perf_counter() - t0 < budget_s or done == 0):
+        astar8(blocked, tuple(starts[done]), tuple(goals[done]))
+        done += 1
+    t_pairs = (time.perf_counter() - t0) / done * n_pairs
+    return t_edges + t_pairs, done
+
+
+def run(name: str, m: OccupancyMap, n_vertices: int, n_edges: int, n_pairs: int, budget_s: float) -> None:
+    graph = random_graph(m, n_vertices, n_edges)
+    cfg = EvalConfig(nav_pairs=n_pairs, run_height_sweep="never")
+    evaluate(graph, m, config=cfg.replace(nav_pairs=5))  # compile / load the kernels outside the timing
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        result = evaluate(graph, m, config=cfg)
+        times.append(time.perf_counter() - t0)
+    best = min(times)
+    print(f"\n== {name}: {m.width}x{m.height} cells at {m.resolution} m, {graph.num_vertices} vertices, "
+          f"{graph.num_edges} edges, {n_pairs} pairs")
+    corners = result.details["pairs"]  # noqa: F841  (kept for debugging)
+    for k, v in result.timings.items():
+        print(f"  {k:<24} {v:8.3f} s")
+    print(f"  whole evaluation (best of 3) {best:.3f} s   (runs: {', '.join(f'{t:.3f}' for t in times)})")
+    print("  values: " + ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in result.values.items()))
+    base, timed = baseline_seconds(m, graph, result.details["pairs"], n_pairs, budget_s)
+    print(f"  baseline (8-connected A* per pair, Bresenham per edge): {base:.1f} s extrapolated "
+          f"from {timed} pairs = {base / n_pairs:.3f} s per pair")
+    print(f"  speed-up: {base / best:,.0f}x")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--small", action="store_true", help="only the 600x300 map")
+    ap.add_argument("--budget", type=float, default=20.0, help="seconds to spend timing the baseline per floor")
+    args = ap.parse_args()
+    import numba
+
+    print(f"numba threads: {numba.get_num_threads()}")
+    run("small map", office_floor(600, 300, 0.05, seed=1), 500, 1000, 1000, args.budget)
+    if not args.small:
+        run("large office floor", office_floor(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget)
+
+
+if __name__ == "__main__":
+    main()
