@@ -14,7 +14,7 @@ import typer
 from ..errors import TopoevalError
 
 # command modules, in the order `topoeval --help` lists them
-_COMMANDS = ("example", "eval", "plot", "config")
+_COMMANDS = ("example", "eval", "plot", "config", "scenes")
 
 app = typer.Typer(
     name="topoeval",

@@ -1,0 +1,91 @@
+"""`topoeval scenes`: list the bundled suite, show a scene, export its mesh and ground truth."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ._common import console, out
+
+scenes_app = typer.Typer(help="Indoor scenes: the bundled suite, procedural seeds, external meshes and maps.",
+                         no_args_is_help=True)
+
+_SCENE_HELP = "A suite name, KIND:SEED (house, apartment, office), a mesh file (.glb/.ply/.obj) or a map YAML."
+
+
+@scenes_app.command("list")
+def list_cmd(
+    quick: bool = typer.Option(False, "--quick", help="Only the small scenes of a quick benchmark."),
+    trajectory: bool = typer.Option(True, "--trajectory/--no-trajectory", help="Plan each trajectory to report its length."),
+) -> None:
+    """The default suite's scenes and their characteristics (area, rooms, trajectory length)."""
+    from rich.table import Table
+
+    from ..scenes import SUITE_NAME, characteristics, get_scene, list_scenes
+
+    names = list_scenes("quick" if quick else "full")
+    table = Table(title=f"{SUITE_NAME}{' (quick)' if quick else ''}")
+    cols = ["name", "kind", "area m²", "rooms", "loops", "free m²"] + (["traj. m", "poses"] if trajectory else [])
+    for c in cols:
+        table.add_column(c, justify="left" if c in ("name", "kind") else "right", no_wrap=True)
+    for name in names:
+        c = characteristics(get_scene(name), trajectory=trajectory)
+        row = [c["name"], c["kind"], f"{c['area_m2']:.1f}", str(c["rooms"]), str(c["loops"]), f"{c['free_m2']:.1f}"]
+        if trajectory:
+            row += [f"{c['trajectory_m']:.1f}", str(c["poses"])]
+        table.add_row(*row)
+    out.print(table)
+
+
+@scenes_app.command("show")
+def show_cmd(
+    scene: str = typer.Argument(..., help=_SCENE_HELP),
+    png: Optional[Path] = typer.Option(None, "--png", help="Write a top view of the map and the trajectory."),
+    seed: int = typer.Option(0, "--seed", help="Trajectory seed."),
+) -> None:
+    """A scene's characteristics, and optionally a top-view PNG."""
+    from ..scenes import characteristics, open_scene, scene_map, scene_trajectory
+
+    s = open_scene(scene)
+    c = characteristics(s, seed=seed)
+    for key, value in c.items():
+        out.print(f"{key:>14}: {value}")
+    if s.rooms:
+        out.print(f"{'room list':>14}: {', '.join(r.name for r in s.rooms)}")
+    if png is not None:
+        from ..scenes.render import top_view
+
+        top_view(scene_map(s), scene_trajectory(s, seed=seed), png, title=s.name, rooms=s.rooms)
+        console.print(f"wrote {png}")
+
+
+@scenes_app.command("export")
+def export_cmd(
+    scene: str = typer.Argument(..., help=_SCENE_HELP),
+    output: Path = typer.Argument(..., help="Mesh file to write: .glb (y-up, as glTF requires), .ply or .obj."),
+    map_yaml: Optional[Path] = typer.Option(None, "--map", help="Also write the ground-truth map (map_server YAML + PGM)."),
+    trajectory: Optional[Path] = typer.Option(None, "--trajectory", help="Also write the ground-truth trajectory (TUM)."),
+    resolution: float = typer.Option(0.05, "--resolution", help="Map resolution, m per cell."),
+    robot_height: float = typer.Option(0.88, "--robot-height", help="Top of the obstacle band above the floor, m."),
+    seed: int = typer.Option(0, "--seed", help="Trajectory seed."),
+) -> None:
+    """Write a scene's mesh, and optionally its ground-truth map and trajectory."""
+    from ..maps import save_map
+    from ..scenes import export_scene, open_scene, scene_map, scene_trajectory
+    from ..trajectory import write_tum
+
+    s = open_scene(scene)
+    export_scene(s, output)
+    console.print(f"wrote {output}")
+    if map_yaml is not None:
+        written = save_map(scene_map(s, resolution=resolution, robot_height=robot_height), map_yaml)
+        console.print(f"wrote {written}")
+    if trajectory is not None:
+        write_tum(scene_trajectory(s, seed=seed), trajectory)
+        console.print(f"wrote {trajectory}")
+
+
+def register(app: typer.Typer) -> None:
+    app.add_typer(scenes_app, name="scenes")

@@ -1,0 +1,57 @@
+"""Ground truth of a scene: its 2D map and a trajectory through it, with per-process caches."""
+
+from __future__ import annotations
+
+import functools
+import math
+
+from ..maps import FREE, OccupancyMap
+from ..trajectory import Trajectory
+from .planner import plan_trajectory
+from .scene import Scene
+from .slicing import DEFAULT_FLOOR_CLEARANCE, DEFAULT_ROBOT_HEIGHT, slice_mesh
+
+
+@functools.lru_cache(maxsize=64)
+def scene_map(scene: Scene, *, resolution: float = 0.05, robot_height: float = DEFAULT_ROBOT_HEIGHT,
+              floor_clearance: float = DEFAULT_FLOOR_CLEARANCE) -> OccupancyMap:
+    """The scene's ground-truth occupancy map (see `slicing.slice_mesh`), in the mesh's world frame.
+
+    A scene made from a map (`map_to_scene`) keeps that map's grid at its own resolution.
+    """
+    extent = None
+    if "extent" in scene.meta and math.isclose(resolution, scene.meta.get("map_resolution", -1.0)):
+        extent = scene.meta["extent"]
+    return slice_mesh(scene.mesh, resolution=resolution, floor_z=scene.floor_z, robot_height=robot_height,
+                      floor_clearance=floor_clearance, extent=extent, source=f"{scene.name} (sliced)")
+
+
+@functools.lru_cache(maxsize=64)
+def scene_trajectory(scene: Scene, *, seed: int = 0, rate_hz: float = 15.0, robot_radius: float = 0.18,
+                     max_length_m: float | None = None, resolution: float = 0.05) -> Trajectory:
+    """The ground-truth trajectory: a closed tour through every room (see `planner`), seeded.
+
+    Timestamps start at 0 s, one pose per step at `rate_hz`; positions are in the mesh's world frame
+    with z = scene.floor_z (the floor under the robot; a sensor's height is added by whoever mounts
+    it); orientation is yaw about +z. `max_length_m` cuts the tour after that distance travelled.
+    """
+    m = scene_map(scene, resolution=resolution)
+    return plan_trajectory(m, scene.rooms, seed=seed, rate_hz=rate_hz, robot_radius=robot_radius,
+                           max_length_m=max_length_m, z=scene.floor_z, source=f"{scene.name} ground truth")
+
+
+def characteristics(scene: Scene, *, trajectory: bool = True, seed: int = 0) -> dict:
+    """Name, kind, area (m²), rooms, free area (m²) and, with `trajectory`, trajectory length (m), poses and duration (s)."""
+    m = scene_map(scene)
+    out = {
+        "name": scene.name,
+        "kind": scene.kind,
+        "area_m2": scene.area_m2,
+        "rooms": int(scene.meta.get("n_rooms", len(scene.rooms))),
+        "loops": scene.meta.get("n_loops"),
+        "free_m2": round(float((m.grid == FREE).sum()) * m.cell_area, 1),
+    }
+    if trajectory:
+        t = scene_trajectory(scene, seed=seed)
+        out.update(trajectory_m=round(t.path_length(), 1), poses=len(t), duration_s=round(float(t.timestamps[-1]), 1))
+    return out
