@@ -14,7 +14,7 @@ import typer
 from ..errors import TopoevalError
 
 # command modules, in the order `topoeval --help` lists them
-_COMMANDS = ("example", "eval", "plot", "config", "scenes")
+_COMMANDS = ("example", "eval", "plot", "config", "simulate", "episode", "scenes")
 
 app = typer.Typer(
     name="topoeval",
