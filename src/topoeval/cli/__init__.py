@@ -14,7 +14,7 @@ import typer
 from ..errors import TopoevalError
 
 # command modules, in the order `topoeval --help` lists them
-_COMMANDS = ("example", "eval", "plot", "config", "simulate", "episode", "scenes")
+_COMMANDS = ("example", "eval", "plot", "config", "bench", "simulate", "episode", "scenes")
 
 app = typer.Typer(
     name="topoeval",
@@ -43,7 +43,8 @@ for _name in _COMMANDS:
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, mapping `TopoevalError` to a one-line message and exit code 1."""
     try:
-        app(args=argv, standalone_mode=False)
+        # without standalone mode, click returns a command's Exit code instead of exiting
+        rc = app(args=argv, standalone_mode=False)
     except TopoevalError as err:
         typer.echo(f"error: {err}", err=True)
         return 1
@@ -62,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
             err.show()
             return err.exit_code
         raise
-    return 0
+    return rc if isinstance(rc, int) else 0
 
 
 if __name__ == "__main__":

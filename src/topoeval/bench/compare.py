@@ -1,0 +1,76 @@
+"""Merging the results of several benchmark runs into one table and one plot (like evo_res)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .._io import atomic_write_bytes, atomic_write_text
+from ..errors import TopoevalError
+from ..result import METRICS
+from .aggregate import TABLE_METRICS, summary, summary_csv, summary_markdown
+
+
+def load_records(run: Path) -> list[dict]:
+    """The case records of a results folder."""
+    cases = sorted((run / "cases").glob("*.json")) if (run / "cases").is_dir() else []
+    if not cases:
+        raise TopoevalError(f"{run}: not a benchmark results folder (no cases/*.json)")
+    records = []
+    for p in cases:
+        try:
+            records.append(json.loads(p.read_text()))
+        except json.JSONDecodeError:
+            raise TopoevalError(f"{p}: malformed case record") from None
+    return records
+
+
+def compare_runs(runs: list[Path], *, labels: list[str] | None = None, out_dir: Path | None = None):
+    """Summary rows of every run, each tagged with its run label; written as CSV/Markdown/PNG to out_dir."""
+    labels = list(labels or [])
+    if labels and len(labels) != len(runs):
+        raise TopoevalError(f"--label given {len(labels)} times for {len(runs)} runs")
+    names = labels or [Path(r).name or str(r) for r in runs]
+    rows = []
+    for name, run in zip(names, runs):
+        for r in summary(load_records(Path(run))):
+            rows.append({"run": name, **r})
+    files = []
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        csv = summary_csv([{**r, "method": f"{r['run']}/{r['method']}"} for r in rows])
+        atomic_write_text(out_dir / "compare.csv", csv.replace("method,", "run/method,", 1))
+        atomic_write_text(out_dir / "compare.md", summary_markdown([{**r, "method": f"{r['run']}: {r['method']}"} for r in rows]))
+        atomic_write_bytes(out_dir / "compare.png", _plot(rows))
+        files = [out_dir / "compare.csv", out_dir / "compare.md", out_dir / "compare.png"]
+    return rows, files
+
+
+def _plot(rows) -> bytes:
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    groups = [f"{r['method']} ({r['condition']})" for r in rows]
+    keys = list(dict.fromkeys(groups))
+    runs = list(dict.fromkeys(r["run"] for r in rows))
+    fig, axes = plt.subplots(1, len(TABLE_METRICS), figsize=(3.2 * len(TABLE_METRICS), 3.6))
+    width = 0.8 / max(len(runs), 1)
+    for ax, m in zip(axes, TABLE_METRICS):
+        for j, run in enumerate(runs):
+            vals = [next((r[m].mean for r, g in zip(rows, groups) if g == k and r["run"] == run), np.nan) for k in keys]
+            errs = [next((r[m].std for r, g in zip(rows, groups) if g == k and r["run"] == run), 0) for k in keys]
+            ax.bar(np.arange(len(keys)) + j * width, vals, width, yerr=errs, label=run, capsize=2)
+        ax.set_xticks(np.arange(len(keys)) + width * (len(runs) - 1) / 2)
+        ax.set_xticklabels(keys, rotation=60, ha="right", fontsize=7)
+        ax.set_title(METRICS[m].label + (" ↓" if METRICS[m].better == "lower" else " ↑"))
+    axes[0].legend(fontsize=7)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return buf.getvalue()

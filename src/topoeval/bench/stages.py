@@ -1,0 +1,123 @@
+"""The benchmark's stages as plain functions of their inputs: simulate -> map -> evaluate.
+
+Each stage returns what it produced and skips the work when its output is already stored under the
+key of its inputs. They are top-level functions so that process pools and Dask workers can run them.
+"""
+
+from __future__ import annotations
+
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from .spec import BenchSpec
+from .store import Store, key_of, safe
+
+
+def episode_key(spec: BenchSpec, scene: str, seed: int) -> str:
+    return key_of("episode", __version__, scene, seed, spec.sensor, spec.noise, spec.max_length_m, spec.map_resolution)
+
+
+def episode_path(store: Store, spec: BenchSpec, scene: str, seed: int) -> Path:
+    return store.path("episodes", f"{safe(scene)}-s{seed}-{episode_key(spec, scene, seed)}.episode")
+
+
+def simulate_stage(root: str, spec: BenchSpec, scene: str, seed: int) -> dict[str, Any]:
+    """Simulate one episode (if not stored yet). Returns {ok, path, seconds, cached, error}."""
+    from ..scenes import open_scene
+    from ..sim import simulate
+
+    store = Store(root)
+    path = episode_path(store, spec, scene, seed)
+    if path.exists():
+        return {"ok": True, "path": str(path), "cached": True, "seconds": 0.0}
+    t0 = time.perf_counter()
+    try:
+        simulate(open_scene(scene), out=path, sensor=spec.sensor, noise=spec.noise, seed=seed, max_length_m=spec.max_length_m,
+                 map_resolution=spec.map_resolution)
+    except Exception as err:  # recorded, and the other cases go on
+        return {"ok": False, "error": f"simulate: {type(err).__name__}: {err}", "trace": traceback.format_exc()}
+    return {"ok": True, "path": str(path), "cached": False, "seconds": time.perf_counter() - t0}
+
+
+def _precomputed(method: str, scene: str, condition: str):
+    """The user's graph (and trajectory, if any) for a 'graphs:DIR' method."""
+    from ..errors import InputError
+    from ..graphio import load_graph
+    from ..trajectory import read_tum
+
+    folder = Path(method.split(":", 1)[1]) / scene
+    graphs = sorted(p for p in folder.glob(f"{condition}.*") if p.suffix != ".tum") if folder.is_dir() else []
+    if not graphs:
+        raise InputError(f"{folder}: no graph file named {condition}.<ext> for scene {scene!r}")
+    tum = folder / f"{condition}.tum"
+    return load_graph(graphs[0]), (read_tum(tum) if tum.exists() else None)
+
+
+def case_id(scene: str, method: str, condition: str, seed: int) -> str:
+    label = safe(method if not method.startswith("graphs:") else "graphs-" + Path(method[7:]).name)
+    return f"{safe(scene)}__{label}__{condition}__s{seed}"
+
+
+def case_stage(root: str, spec: BenchSpec, scene: str, method: str, condition: str, seed: int) -> dict[str, Any]:
+    """Map (if needed) and evaluate (if needed) one case; write and return its record."""
+    from ..graphio import load_graph, save_graph
+    from ..metrics import evaluate
+    from ..result import EvalResult
+    from ..sim import open_episode
+
+    store = Store(root)
+    cid = case_id(scene, method, condition, seed)
+    record: dict[str, Any] = {"case": cid, "scene": scene, "method": method, "condition": condition, "seed": seed}
+    timings: dict[str, float] = {}
+    stage = "episode"
+    try:
+        ep_path = episode_path(store, spec, scene, seed)
+        episode = open_episode(ep_path)
+        ekey = episode_key(spec, scene, seed)
+        stage = "map"
+        params = spec.method_params.get(method, {})
+        est = episode.odom_trajectory() if condition == "paper" else episode.gt_trajectory()
+        if method.startswith("graphs:"):
+            graph, user_traj = _precomputed(method, scene, condition)
+            est = user_traj or est
+            gkey = key_of("user-graph", ekey, method, condition, graph.num_vertices, graph.num_edges)
+        else:
+            gkey = key_of("graph", ekey, method, params, condition)
+            gpath = store.path("graphs", f"{cid}-{gkey}.json")
+            if gpath.exists():
+                graph = load_graph(gpath)
+            else:
+                from ..mappers import run_mapper
+
+                t0 = time.perf_counter()
+                graph = run_mapper(episode, method, poses="gt" if condition == "gt" else "odom", params=params)
+                timings["map"] = time.perf_counter() - t0
+                timings["map_fps"] = len(episode) / max(timings["map"], 1e-9)
+                save_graph(graph, gpath)
+        stage = "evaluate"
+        vkey = key_of("eval", gkey, spec.eval.to_dict(), __version__)
+        vpath = store.path("evals", f"{cid}-{vkey}.json")
+        opath = store.path("overlays", f"{cid}-{vkey}.png")
+        if vpath.exists() and (opath.exists() or not spec.overlays):
+            result = EvalResult.load(vpath)
+        else:
+            t0 = time.perf_counter()
+            result = evaluate(graph, episode.gt_map, episode.gt_trajectory(), est, spec.eval,
+                              inputs={"scene": scene, "method": method, "condition": condition, "seed": seed,
+                                      "episode": str(ep_path)})
+            timings["evaluate"] = time.perf_counter() - t0
+            if spec.overlays:
+                from ..plot import plot_result
+
+                plot_result(result, episode.gt_map, opath, title=f"{scene} · {method} · {condition}")
+            result.save(vpath)
+        record.update(status="ok", keys={"episode": ekey, "graph": gkey, "eval": vkey}, eval=str(vpath),
+                      overlay=str(opath) if spec.overlays else None, values=result.values,
+                      height_sweep=result.sweeps.get("height"), timings=timings)
+    except Exception as err:  # one failed case is recorded, and the rest go on
+        record.update(status="failed", stage=stage, error=f"{type(err).__name__}: {err}", trace=traceback.format_exc())
+    store.write_json(store.case_path(cid), record)
+    return record
