@@ -311,3 +311,16 @@ def test_result_round_trip(tmp_path):
     r.save(tmp_path / "r.json")
     back = EvalResult.load(tmp_path / "r.json")
     assert back.values == r.values and back.config == r.config and back.version
+
+
+def test_anchor_poses_replace_the_estimated_trajectory():
+    # a method that corrected its poses states them per vertex; its frame is shifted by (10, 0)
+    t = np.array([0.0, 1.0])
+    gt = Trajectory.from_planar(t, [[1, 1, 0], [2, 1, np.pi / 2]])
+    verts = [{"id": 0, "position": [12, 2, 0], "t": 1.0, "attributes": {"anchor_pose": [12, 1, np.pi / 2]}}]
+    g = TopoGraph.from_lists(verts, [])
+    pos, mode = reconstruct_positions(g, gt, None)
+    assert mode == "se2+anchor_poses" and np.allclose(pos, [[2, 2, 0]])  # 1 m ahead of the true pose
+    bad = TopoGraph.from_lists([{**verts[0], "attributes": {"anchor_pose": [1, 2]}}], [])
+    with pytest.raises(InputError, match="anchor_pose"):
+        reconstruct_positions(bad, gt, None)
