@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import sys
+
 from rich.console import Console
 
 console = Console(stderr=True)
-out = Console()
+# wide enough for the metric tables when the output goes to a file or a pipe
+out = Console(width=None if sys.stdout.isatty() else 160)
 
 
 def progress(**kw):
