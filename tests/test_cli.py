@@ -98,3 +98,8 @@ def test_malformed_graph_and_trajectory(example, tmp_path, capsys):
 def test_console_script_runs():
     out = subprocess.run([sys.executable, "-m", "topoeval", "--help"], capture_output=True, text=True)
     assert out.returncode == 0 and "eval" in out.stdout
+
+
+def test_graph_options_reach_the_reader(example, capsys):
+    assert main(["eval", *eval_args(example), "--graph-option", "topic=/graph"]) == 1
+    assert "takes no option 'topic'" in capsys.readouterr().err

@@ -10,6 +10,7 @@ import typer
 MAP = typer.Option(..., "--map", "-m", help="Ground-truth map: ROS map_server YAML, or a PNG/PGM with --resolution.")
 GRAPH = typer.Option(..., "--graph", "-g", help="Graph file (format detected from its content).")
 GRAPH_FORMAT = typer.Option(None, "--graph-format", help="Graph format, instead of detecting it (see `topoeval formats`).")
+GRAPH_OPTION = typer.Option(None, "--graph-option", help="A reader option key=value for the graph's format, e.g. topic=/graph or with_room_links=true (repeatable; see `topoeval convert --list-formats`).")
 GT = typer.Option(None, "--gt-traj", help="Ground-truth trajectory (TUM).")
 EST = typer.Option(None, "--est-traj", help="The method's own trajectory (TUM).")
 CONFIG = typer.Option(None, "--config", "-c", help="Evaluation config (YAML or TOML); see `topoeval config`.")
@@ -23,7 +24,10 @@ OCC_T = typer.Option(None, "--occupied-thresh", help="Override the map's occupie
 
 def load_inputs(map_path: Path, graph_path: Path, graph_format: Optional[str], gt: Optional[Path], est: Optional[Path],
                 config: Optional[Path], overrides: Optional[list[str]], resolution: Optional[float],
-                origin: Optional[str], grey_as: str, free_thresh: Optional[float], occupied_thresh: Optional[float]):
+                origin: Optional[str], grey_as: str, free_thresh: Optional[float], occupied_thresh: Optional[float],
+                graph_options: Optional[list[str]] = None):
+    import yaml
+
     from ..config import load_config
     from ..errors import TopoevalError
     from ..graphio import load_graph
@@ -43,10 +47,16 @@ def load_inputs(map_path: Path, graph_path: Path, graph_format: Optional[str], g
     cfg = load_config(config, overrides or [])
     occ_map = load_map(map_path, resolution=resolution, origin=org, unknown_as=grey_as,  # type: ignore[arg-type]
                        free_thresh=free_thresh, occupied_thresh=occupied_thresh)
-    graph = load_graph(graph_path, graph_format)
+    options = {}
+    for item in graph_options or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise TopoevalError(f"--graph-option must look like key=value, got {item!r}")
+        options[key.strip()] = yaml.safe_load(value)
+    graph = load_graph(graph_path, graph_format, **options)
     gt_traj = read_tum(gt) if gt else None
     est_traj = read_tum(est) if est else None
-    inputs = {"map": str(map_path), "graph": str(graph_path), "graph_format": graph_format or "auto",
+    inputs = {"map": str(map_path), "graph": str(graph_path), "graph_format": graph_format or "auto", "graph_options": options,
               "gt_trajectory": str(gt) if gt else None, "est_trajectory": str(est) if est else None,
               "config_file": str(config) if config else None, "map_grey_as": grey_as}
     return occ_map, graph, gt_traj, est_traj, cfg, inputs

@@ -42,6 +42,7 @@ def register(app: typer.Typer) -> None:
         map: Path = opt.MAP,
         graph: Path = opt.GRAPH,
         graph_format: Optional[str] = opt.GRAPH_FORMAT,
+        graph_option: Optional[list[str]] = opt.GRAPH_OPTION,
         gt_traj: Optional[Path] = opt.GT,
         est_traj: Optional[Path] = opt.EST,
         config: Optional[Path] = opt.CONFIG,
@@ -60,7 +61,8 @@ def register(app: typer.Typer) -> None:
         from ..metrics import evaluate
 
         occ_map, g, gt, est, cfg, inputs = opt.load_inputs(map, graph, graph_format, gt_traj, est_traj, config, set_,
-                                                           resolution, origin, grey_as, free_thresh, occupied_thresh)
+                                                           resolution, origin, grey_as, free_thresh, occupied_thresh,
+                                                           graph_option)
         with console.status("evaluating"):
             result = evaluate(g, occ_map, gt, est, cfg, inputs=inputs)
         print_result(result)

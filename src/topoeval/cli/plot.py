@@ -18,6 +18,7 @@ def register(app: typer.Typer) -> None:
         graph: Path = opt.GRAPH,
         out_path: Path = typer.Option(..., "--out", "-o", help="Figure file: .png, .svg or .pdf."),
         graph_format: Optional[str] = opt.GRAPH_FORMAT,
+        graph_option: Optional[list[str]] = opt.GRAPH_OPTION,
         gt_traj: Optional[Path] = opt.GT,
         est_traj: Optional[Path] = opt.EST,
         config: Optional[Path] = opt.CONFIG,
@@ -34,7 +35,8 @@ def register(app: typer.Typer) -> None:
         from ..plot import plot_result
 
         occ_map, g, gt, est, cfg, inputs = opt.load_inputs(map, graph, graph_format, gt_traj, est_traj, config, set_,
-                                                           resolution, origin, grey_as, free_thresh, occupied_thresh)
+                                                           resolution, origin, grey_as, free_thresh, occupied_thresh,
+                                                           graph_option)
         with console.status("evaluating"):
             result = evaluate(g, occ_map, gt, est, cfg, inputs=inputs)
         plot_result(result, occ_map, out_path)

@@ -17,8 +17,9 @@ from typing import Any, Callable
 from .._io import read_bytes
 from ..errors import FormatError, TopoevalError
 from ..graph import TopoGraph
+from .readers import detect_folder, read_head
 
-_MODULES = ("native", "nodelink", "graphml")
+_MODULES = ("native", "nodelink", "graphml", "hydra", "prism", "mp3d", "rosbag", "csvgraph")
 
 
 @dataclass(frozen=True)
@@ -50,9 +51,10 @@ def register(fmt: GraphFormat) -> GraphFormat:
 
 def formats() -> dict[str, GraphFormat]:
     """All registered formats by name (loading the format modules on first use)."""
-    if not _REGISTRY:
-        for mod in _MODULES:
-            importlib.import_module(f"{__name__}.{mod}")
+    # every time, not only while the registry is empty: a format module imported on its own has
+    # registered itself but not the others (importing a loaded module is a dictionary lookup)
+    for mod in _MODULES:
+        importlib.import_module(f"{__name__}.{mod}")
     return dict(_REGISTRY)
 
 
@@ -75,9 +77,11 @@ def _parse_json(path: Path, data: bytes) -> Any:
 def detect_format(path: str | os.PathLike) -> str:
     """Name of the format of the graph file at `path`, judged by its content."""
     path = Path(path)
-    head = read_bytes(path, "graph file")[:65536] if path.is_file() else b""
+    head = read_head(path, 65536, "graph file") if path.is_file() else b""  # never the whole of a large file
     if not path.exists():
         raise TopoevalError(f"{path}: graph file not found")
+    if path.is_dir():
+        return detect_folder(path)  # a ROS 2 bag, a PRISM-TopoMap map folder
     fmts = formats()
     for fmt in fmts.values():
         if fmt.kind == "file" and fmt.sniff is not None and fmt.sniff(head):
@@ -99,6 +103,14 @@ def load_graph(path: str | os.PathLike, format: str | None = None, **options: An
     if format is None:
         format = detect_format(path)
     fmt = _format(format)
+    if options:
+        from .readers import reader_info
+
+        allowed = reader_info(fmt.name).options
+        unknown = sorted(set(options) - set(allowed))
+        if unknown:
+            raise TopoevalError(f"graph format {fmt.name!r} takes no option {unknown[0]!r} "
+                                f"(options: {', '.join(allowed) or 'none'})")
     try:
         if fmt.kind == "json":
             obj = _parse_json(path, read_bytes(path, "graph file"))

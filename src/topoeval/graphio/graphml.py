@@ -22,7 +22,7 @@ def _load(path: Path) -> TopoGraph:
     data = read_bytes(path, "graph file")
     try:
         g = nx.read_graphml(io.BytesIO(data))
-    except (ParseError, nx.NetworkXError, ValueError, KeyError) as err:
+    except (ParseError, nx.NetworkXError, ValueError, KeyError, LookupError) as err:  # LookupError: unknown encoding
         raise FormatError(f"{path}: malformed GraphML ({err})") from None
     if g.is_directed():
         g = g.to_undirected()
