@@ -14,7 +14,7 @@ import typer
 from ..errors import TopoevalError
 
 # command modules, in the order `topoeval --help` lists them
-_COMMANDS = ("example", "eval", "plot", "config", "bench", "simulate", "episode", "convert", "scenes")
+_COMMANDS = ("example", "eval", "plot", "config", "bench", "simulate", "episode", "map", "convert", "scenes")
 
 app = typer.Typer(
     name="topoeval",
