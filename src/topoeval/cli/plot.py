@@ -29,8 +29,11 @@ def register(app: typer.Typer) -> None:
         free_thresh: Optional[float] = opt.FREE_T,
         occupied_thresh: Optional[float] = opt.OCC_T,
     ) -> None:
-        """Draw the graph on the map: components coloured, edges crossing obstacles red, uncovered free
-        space shaded orange, failed navigation starts (x) and goals (+) marked."""
+        """Draw the graph on its map, with what the metrics found.
+
+        Components are coloured, edges crossing obstacles red, uncovered free space shaded orange,
+        failed navigation starts (x) and goals (+) marked.
+        """
         from ..metrics import evaluate
         from ..plot import plot_result
 
