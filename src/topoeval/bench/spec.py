@@ -88,6 +88,7 @@ def make_spec(
     from ..scenes import QUICK_MAX_LENGTH_M, list_scenes
 
     values: dict[str, Any] = {}
+    data: dict[str, Any] = {}
     eval_file: Path | None = None
     if config_file is not None:
         path = Path(config_file)
@@ -116,6 +117,10 @@ def make_spec(
     if "methods" not in values:
         values["methods"] = list(default_methods())
     ev = load_config(eval_file, overrides or []) if eval_file else load_config(None, overrides or [])
+    stated = set((data.get("eval") or {}) if config_file is not None else ()) | {o.split("=", 1)[0].strip() for o in overrides or []}
+    if "outside_vertices" not in stated:
+        # a mapper placing vertices outside the building is a failure to score, not a user error
+        ev = ev.replace(outside_vertices="allow")
     values["eval"] = ev
     values["profile"] = profile
     try:
