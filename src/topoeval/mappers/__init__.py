@@ -22,3 +22,4 @@ __all__ = [
     "ENTRY_POINT_GROUP", "Mapper", "MapperError", "MapperFrame", "NoParams", "describe_params", "frames_for",
     "get_mapper", "list_mappers", "mapper_class", "param", "register_mapper", "run_mapper",
 ]
+from . import localgrid  # noqa: E402,F401  isort: skip

@@ -1,0 +1,417 @@
+"""`localgrid`: locations with local occupancy grids, scan-matched tracking, verified loop closures
+and a pose graph, so that the graph stays connected and consistent under odometry drift.
+
+The failure analysis of Muravyev et al. (IEEE Access 2023, SPEC §7) points at two causes: mappers
+without pose correction fall apart under drift (IncrementalTopo, ETPNav), and mappers that link
+places by appearance alone link through walls (TSGM). This mapper addresses both:
+
+- Each location (vertex) keeps a local log-odds grid of what was seen around it, in its own frame.
+  The robot tracks its pose relative to the current location: odometry predicts it, Gauss-Newton
+  matching of the frame's obstacle points on the location's distance field corrects it, and a
+  Kalman filter that also estimates the odometry's speed and turn-rate biases fuses the two
+  (`localgrid_track`). Drift never accumulates beyond the current location.
+- A new location is made when the robot is `spacing` away from every location it can attach to,
+  or when the straight way back to the current one would lose the robot's clearance. Its grid
+  starts with the latest frames integrated in its own frame (and its predecessor's grid, damped),
+  and a pose-graph constraint joins it to its predecessor.
+- Before making one, the mapper looks for a known location to return to (`localgrid_loops`):
+  candidates inside a gate that grows with the constraint chain between them (the drift they
+  may have), ranked by a polar place descriptor, each verified geometrically — enough overlap,
+  no obstacles in space the other grid saw free (both ways), no rival pose in the window. An
+  accepted match becomes a loop-closure constraint, the pose graph is optimised
+  (`localgrid_posegraph`), and a closure the optimum disagrees with is dropped again. The robot
+  then goes on from the known location instead of duplicating it.
+- Edges (`localgrid_graph`) join locations up to `edge_length` apart, joined by a short
+  constraint chain, whose straight segment keeps `robot_radius` from every occupied cell in both
+  ends' grids over space one of them saw free. Free space far from every location gets a vertex
+  of its own, owned by the location whose grid saw it.
+
+Vertices lie at the optimised location poses (a free-space vertex at its place in its owner's
+frame), anchored at the owner's creation time, with `anchor_pose` stating the optimised pose, so
+the evaluation does not use the odometry trajectory for them. Only the frames' poses (odometry,
+or ground truth when run with `poses="gt"`) and range data are used.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..graph import TopoGraph
+from .base import Mapper, MapperFrame, check, param
+from .localgrid_graph import build_graph
+from .localgrid_grid import LocalGrid, integrate_rays, segment_check, thin
+from .localgrid_loops import descriptor, similarity, verify
+from .localgrid_match import distance_field, refine
+from .localgrid_posegraph import Constraint, between, chain_lengths, compose, inverse, optimize, transform, wrap
+from .localgrid_track import PoseFilter
+from .registry import register_mapper
+
+
+@dataclass(frozen=True)
+class LocalGridParams:
+    resolution: float = param(0.05, "cell size of the local grids, m")
+    grid_radius: float = param(6.0, "half the side of each location's grid, m")
+    max_range: float = param(8.0, "rays are cut at this range (the cut end counts as free), m")
+    floor_clearance: float = param(0.05, "points lower than this above the floor are floor (free space), m")
+    robot_height: float = param(0.88, "points up to this height above the floor (and above floor_clearance) are obstacles, m")
+    robot_radius: float = param(0.18, "an edge keeps this clearance from occupied cells, m")
+    clearance_tolerance: float = param(0.05, "an edge may pass this much closer to an occupied cell's centre than robot_radius "
+                                       "(the cells' own size); new locations are placed with the full radius, m")
+    satellite_spacing: float = param(2.0, "free space farther than this from every vertex gets a vertex of its own (0: none), m")
+    satellite_range: float = param(4.0, "such a vertex is at most this far from the location whose grid saw it, m")
+    spacing: float = param(1.0, "a new location is made when the robot is this far from every location, m")
+    min_spacing: float = param(0.3, "no new location closer than this to the current one, m")
+    edge_length: float = param(3.0, "longest edge, m")
+    edge_chain: float = param(3.0, "an edge needs its ends joined by constraints no longer than this times the edge plus 2 m")
+    match_spacing: float = param(0.1, "obstacle points are thinned to one per square of this side for matching, m")
+    motion_noise: float = param(0.01, "odometry noise per metre moved, beyond its biases (m/m)")
+    turn_noise: float = param(0.01, "odometry turn noise per radian turned and metre moved, beyond its biases (rad)")
+    bias_walk_v: float = param(0.0025, "how fast the odometry's speed bias may change, m/s per sqrt(s)")
+    bias_walk_w: float = param(0.005, "how fast the odometry's turn-rate bias may change, rad/s per sqrt(s)")
+    match_noise_xy: float = param(0.02, "frame-to-frame jitter of a scan match, m")
+    match_noise_yaw: float = param(0.005, "frame-to-frame jitter of a scan match, rad")
+    track_max_rms: float = param(0.15, "a match whose inlier distances have a larger rms is not used, m")
+    track_max_jump: float = param(0.3, "a tracking correction larger than this (m, or 10x it in rad) is not trusted")
+    carry_frames: int = param(45, "a new location's grid starts with this many of the latest frames, integrated in its frame")
+    carry_scale: float = param(0.5, "and with its predecessor's log-odds times this (resampled: blurs a little)")
+    trust_chain: float = param(4.0, "locations joined by constraints shorter than this are switched to without a loop test, m")
+    loop_gate: float = param(0.5, "loop-closure search radius at zero chain length, m")
+    loop_gate_rate: float = param(0.06, "growth of the loop-closure search radius per metre of constraint chain")
+    loop_gate_max: float = param(3.0, "largest loop-closure search radius, m")
+    loop_yaw_rate: float = param(0.01, "growth of the loop-closure yaw window per metre of chain, rad/m (from 0.1 rad)")
+    loop_candidates: int = param(3, "locations tried per loop-closure attempt, best descriptor first")
+    loop_every: int = param(8, "frames between loop-closure attempts while no new location is needed")
+    loop_min_overlap: float = param(0.5, "a closure needs this share of points on cells the other grid observed")
+    loop_min_inliers: float = param(0.7, "and this share of those on its obstacles")
+    loop_max_contradiction: float = param(0.05, "and at most this share in space it saw free (both ways)")
+    loop_ambiguity: float = param(0.85, "a closure is rejected when another pose in the window scores this fraction of the best")
+    loop_max_error: float = param(4.0, "a closure whose optimised error exceeds this many standard deviations is dropped")
+    free_threshold: float = param(-0.4, "log-odds below which a cell is free")
+    occupied_threshold: float = param(0.6, "log-odds above which a cell is occupied")
+
+    def __post_init__(self) -> None:
+        for name in ("resolution", "grid_radius", "max_range", "spacing", "edge_length", "match_spacing",
+                     "track_max_jump", "track_max_rms", "loop_gate_max"):
+            check(getattr(self, name) > 0, f"{name} must be positive, got {getattr(self, name)}")
+        for name in ("robot_radius", "min_spacing", "floor_clearance", "trust_chain", "loop_gate", "loop_gate_rate",
+                     "loop_yaw_rate", "edge_chain"):
+            check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
+        check(self.robot_height > self.floor_clearance, "robot_height must be above floor_clearance")
+        check(0 <= self.carry_scale <= 1, f"carry_scale must be in [0, 1], got {self.carry_scale}")
+        check(self.carry_frames >= 0, f"carry_frames must be >= 0, got {self.carry_frames}")
+        check(self.min_spacing < self.spacing, "min_spacing must be below spacing")
+        check(self.loop_candidates >= 0 and self.loop_every >= 1, "loop_candidates >= 0 and loop_every >= 1")
+        check(self.free_threshold < 0 < self.occupied_threshold, "need free_threshold < 0 < occupied_threshold")
+
+
+class _Location:
+    __slots__ = ("grid", "t", "field", "field_version", "desc", "desc_version")
+
+    def __init__(self, grid: LocalGrid, t: float) -> None:
+        self.grid = grid
+        self.t = t
+        self.field: np.ndarray | None = None
+        self.field_version = -1
+        self.desc: np.ndarray | None = None
+        self.desc_version = -1
+
+
+_AZIMUTH_BINS = 1024      # of the virtual scan a depth frame is turned into (0.35 degrees each)
+_NO_PRIOR = np.zeros(3)   # Gauss-Newton without a pull towards its start
+
+
+@register_mapper
+class LocalGridMapper(Mapper):
+    name = "localgrid"
+    description = ("locations with local grids, scan-matched tracking, verified loop closures and a pose graph; "
+                   "edges only where both grids are clear")
+    Params = LocalGridParams
+
+    def __init__(self, params=None, **overrides) -> None:
+        super().__init__(params, **overrides)
+        p = self.params
+        self._n = 2 * int(math.ceil(p.grid_radius / p.resolution))
+        self._mark = np.full((self._n, self._n), -1, np.int32)
+        self._frame_id = 0
+        self.locs: list[_Location] = []
+        self.poses = np.zeros((0, 3))
+        self.constraints: list[Constraint] = []
+        self._links: set[tuple[int, int]] = set()
+        self.cur = -1
+        self.filter = self._new_filter()
+        self._odom: np.ndarray | None = None
+        self._t = 0.0
+        self._recent: deque = deque(maxlen=max(self.params.carry_frames, 1))
+        self._floor_z: float | None = None
+        self._clear: tuple[np.ndarray, float] | None = None
+        self._since_loop = 0
+        self._chain_cache: tuple | None = None
+        self._graph: TopoGraph | None = None
+        self.stats = {"frames": 0, "tracked": 0, "loop_tries": 0, "loops": 0, "loops_dropped": 0, "switches": 0}
+
+    def _new_filter(self) -> PoseFilter:
+        p = self.params
+        return PoseFilter(motion_noise=p.motion_noise, turn_noise=p.turn_noise, bias_walk_v=p.bias_walk_v,
+                          bias_walk_w=p.bias_walk_w)
+
+    @property
+    def rel(self) -> np.ndarray:
+        """(3,) the robot's pose in the current location's frame."""
+        return self.filter.pose
+
+    # --- frames --------------------------------------------------------------------------------
+    def update(self, frame: MapperFrame) -> None:
+        p = self.params
+        x, y, yaw, z = frame.planar()
+        odom = np.array([x, y, yaw])
+        hits, ends, is_hit, is_ray = self._rays(frame)
+        pts = thin(hits, p.match_spacing)
+        self._graph = None
+        self.stats["frames"] += 1
+        if self._floor_z is None:
+            self._floor_z = z
+        if not self.locs:
+            self._add_location(odom, frame.timestamp, None, None)
+        else:
+            self.filter.predict(between(self._odom, odom), frame.timestamp - self._t)
+            self._track(self.cur, pts)
+        self._odom = odom
+        self._t = frame.timestamp
+        self._integrate(self.cur, self.rel, ends, is_hit, is_ray)
+        if p.carry_frames:
+            self._recent.append((self.cur, self.rel.copy(), ends, is_hit, is_ray))
+        self._place(frame.timestamp, pts)
+
+    def _rays(self, frame: MapperFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Robot-frame 2D obstacle points (K, 2); and ray ends (R, 2), whether each is a return, and
+        whether its ray is free.
+
+        A depth camera sees over low obstacles, so a ray to a far floor point says little about
+        the band in between. As for a virtual laser scan, only the nearest return of each
+        azimuth bin gets a free ray (or, in a bin without returns, the farthest floor point);
+        every other return marks its own cell.
+        """
+        p = self.params
+        pts = np.asarray(frame.points, np.float64)
+        pts = pts[pts[:, 2] <= p.robot_height]
+        hit = pts[:, 2] >= p.floor_clearance
+        xy = pts[:, :2]
+        r = np.hypot(xy[:, 0], xy[:, 1])
+        far = r > p.max_range
+        if far.any():
+            xy = xy * np.where(far, p.max_range / np.maximum(r, 1e-12), 1.0)[:, None]
+            hit &= ~far
+            r = np.minimum(r, p.max_range)
+        nb = _AZIMUTH_BINS
+        b = np.minimum(((np.arctan2(xy[:, 1], xy[:, 0]) + np.pi) * (nb / (2 * np.pi))).astype(np.int64), nb - 1)
+        # per bin: the nearest return, else the farthest free end
+        key = np.where(hit, r, p.max_range + 1.0 + (p.max_range - r))
+        order = np.lexsort((key, b))
+        lead = np.ones(len(order), bool)
+        lead[1:] = b[order][1:] != b[order][:-1]
+        ray = np.zeros(len(xy), bool)
+        ray[order[lead]] = True
+        keep = hit | ray
+        return xy[hit], xy[keep], hit[keep], ray[keep]
+
+    # --- tracking ------------------------------------------------------------------------------
+    def _field(self, i: int) -> np.ndarray:
+        loc = self.locs[i]
+        # the current grid changes every frame: its field is refreshed every few updates
+        if loc.field is None or loc.grid.version - loc.field_version >= 3 or loc.grid.version < loc.field_version:
+            p = self.params
+            loc.field = distance_field(loc.grid.logodds, p.occupied_threshold, p.resolution, 1.0)
+            loc.field_version = loc.grid.version
+        return loc.field
+
+    def _track(self, i: int, pts: np.ndarray) -> bool:
+        """Match `pts` on location i's grid from the filter's pose and fuse the match; False when
+        there is no usable match (the prediction stands)."""
+        p = self.params
+        if len(pts) < 10 or self.locs[i].grid.version < 2:
+            return False
+        pred = self.filter.pose
+        pose, rms, cnt = refine(self._field(i), pts, pred, p.resolution, 0.3, 12, _NO_PRIOR)
+        jump = math.hypot(pose[0] - pred[0], pose[1] - pred[1])
+        turn = abs(wrap(pose[2] - pred[2]))
+        if cnt < 0.4 * len(pts) or rms >= p.track_max_rms or jump >= p.track_max_jump or turn >= 10 * p.track_max_jump:
+            return False
+        # a loose fit (sparse or noisy returns) is trusted less
+        loose = max(1.0, rms / 0.03)
+        if not self.filter.correct(pose, p.match_noise_xy * loose, p.match_noise_yaw * loose):
+            return False
+        self.stats["tracked"] += 1
+        return True
+
+    def _integrate(self, i: int, rel: np.ndarray, ends: np.ndarray, is_hit: np.ndarray, is_ray: np.ndarray) -> None:
+        p = self.params
+        grid = self.locs[i].grid
+        cells = grid.to_cells(transform(rel, ends))
+        o = grid.to_cells(rel[None, :2])[0]
+        self._frame_id += 1
+        integrate_rays(grid.logodds, self._mark, np.int32(self._frame_id), float(o[0]), float(o[1]),
+                       np.ascontiguousarray(cells), is_hit, is_ray, 0.85, -0.4, -2.0, 3.5,
+                       p.robot_radius / p.resolution)
+        grid.version += 1
+
+    # --- locations -----------------------------------------------------------------------------
+    def _add_location(self, pose: np.ndarray, t: float, parent: int | None, rel: np.ndarray | None) -> int:
+        p = self.params
+        grid = LocalGrid(self._n, p.resolution)
+        if parent is not None and p.carry_scale > 0:
+            grid.carry_from(self.locs[parent].grid, rel, p.carry_scale)
+        self.locs.append(_Location(grid, t))
+        self.poses = np.vstack([self.poses, pose[None]])
+        i = len(self.locs) - 1
+        # the latest frames, moved into the new frame exactly (resampling a grid would blur it)
+        for k, rel_k, ends, is_hit, is_ray in self._recent:
+            self._integrate(i, between(pose, compose(self.poses[k], rel_k)), ends, is_hit, is_ray)
+        if parent is not None:
+            d = float(np.hypot(rel[0], rel[1]))
+            self._constrain(parent, i, rel, 0.01 + 0.02 * d, 0.002 + 0.005 * d, loop=False)
+        self.cur = i
+        self._clear = None
+        return i
+
+    def _constrain(self, i: int, j: int, z: np.ndarray, sxy: float, syaw: float, *, loop: bool) -> None:
+        self.constraints.append(Constraint(i, j, np.asarray(z, np.float64).copy(), sxy, syaw, loop))
+        self._links.add((min(i, j), max(i, j)))
+
+    def _chain(self, source: int) -> np.ndarray:
+        """(N,) length of the shortest constraint chain from `source` to each location, m."""
+        if self._chain_cache is None or self._chain_cache[0] != (source, len(self.constraints)):
+            self._chain_cache = ((source, len(self.constraints)), chain_lengths(len(self.locs), self.constraints, source))
+        return self._chain_cache[1]
+
+    def _place(self, t: float, pts: np.ndarray) -> None:
+        """Stay, switch to a nearby location, close a loop, or make a new location."""
+        p = self.params
+        rel = self.rel
+        d_cur = math.hypot(rel[0], rel[1])
+        clear = d_cur < p.min_spacing or self._clear_to(self.cur, rel)
+        if clear:
+            self._clear = (rel.copy(), t)
+        self._since_loop += 1
+        need_new = d_cur >= p.spacing or not clear
+        if d_cur < 0.5 * p.spacing and not need_new:
+            return
+        robot = compose(self.poses[self.cur], rel)
+        dist = np.hypot(self.poses[:, 0] - robot[0], self.poses[:, 1] - robot[1])
+        dist[self.cur] = np.inf
+        chain = self._chain(self.cur)
+        # a location joined by a short chain is switched to when nearer than the current one
+        trusted = np.flatnonzero((chain <= p.trust_chain) & (dist < min(d_cur - 0.1 * p.spacing, p.spacing)))
+        if len(trusted):
+            j = int(trusted[np.argmin(dist[trusted])])
+            self._switch(j, pts)
+            return
+        if not need_new and self._since_loop < p.loop_every:
+            return
+        self._since_loop = 0
+        if self._close_loop(robot, chain, dist, need_new):
+            return
+        if need_new:
+            self._new_from(t)
+
+    def _clear_to(self, i: int, rel: np.ndarray) -> bool:
+        """Whether the straight way from location i to `rel` keeps the robot's clearance in i's grid."""
+        p = self.params
+        g = self.locs[i].grid
+        h = g.n / 2.0
+        blocked, _ = segment_check(g.logodds, h, h, rel[0] / p.resolution + h, rel[1] / p.resolution + h,
+                                   p.robot_radius / p.resolution, p.occupied_threshold, p.free_threshold)
+        return not blocked
+
+    def _switch(self, j: int, pts: np.ndarray) -> None:
+        """Attach to location j (joined by a short chain), refining the pose on j's grid."""
+        old = self.rel.copy()
+        self.filter.reframe(between(self.poses[self.cur], self.poses[j]))
+        self._track(j, pts)
+        key = (min(self.cur, j), max(self.cur, j))
+        if key not in self._links:
+            z = compose(old, inverse(self.rel))
+            d = float(np.hypot(z[0], z[1]))
+            self._constrain(self.cur, j, z, 0.02 + 0.02 * d, 0.005 + 0.005 * d, loop=False)
+        self.cur = j
+        self._clear = None
+        self.stats["switches"] += 1
+
+    def _new_from(self, t: float) -> None:
+        """A new location at the last pose with a clear way back to the current one."""
+        p = self.params
+        rel_c, t_c = self._clear if self._clear is not None else (self.rel.copy(), t)
+        if math.hypot(rel_c[0], rel_c[1]) < p.min_spacing:
+            rel_c, t_c = self.rel.copy(), t
+        parent = self.cur
+        pose = compose(self.poses[parent], rel_c)
+        self._add_location(pose, t_c, parent, rel_c)
+        self.filter.reframe(rel_c)
+
+    # --- loop closure --------------------------------------------------------------------------
+    def _descriptor(self, i: int) -> np.ndarray:
+        loc = self.locs[i]
+        if loc.desc is None or loc.desc_version != loc.grid.version:
+            loc.desc = descriptor(loc.grid, np.zeros(3), self.params.occupied_threshold, 0.9 * self.params.grid_radius)
+            loc.desc_version = loc.grid.version
+        return loc.desc
+
+    def _close_loop(self, robot: np.ndarray, chain: np.ndarray, dist: np.ndarray, need_new: bool) -> bool:
+        p = self.params
+        if p.loop_candidates == 0:
+            return False
+        gate = np.minimum(p.loop_gate + p.loop_gate_rate * chain, p.loop_gate_max)
+        reach = p.spacing if need_new else 0.5 * p.spacing
+        cand = np.flatnonzero((chain > p.trust_chain) & np.isfinite(chain) & (dist <= gate + reach))
+        if len(cand) == 0:
+            return False
+        query = descriptor(self.locs[self.cur].grid, self.rel, p.occupied_threshold, 0.9 * p.grid_radius)
+        sim = np.array([similarity(query, self._descriptor(int(j))) for j in cand])
+        order = cand[np.argsort(-sim, kind="stable")][:p.loop_candidates]
+        for j in order:
+            j = int(j)
+            self.stats["loop_tries"] += 1
+            rel_j = verify(self.locs[self.cur].grid, self._field(self.cur), self.rel, self.locs[j].grid, self._field(j),
+                           between(self.poses[j], robot), float(gate[j]), float(min(0.1 + p.loop_yaw_rate * chain[j], 0.5)), p)
+            if rel_j is None:
+                continue
+            z = compose(self.rel, inverse(rel_j))
+            if self._accept_loop(j, z):
+                self.cur = j
+                self.filter.reset(rel_j, p.match_noise_xy, p.match_noise_yaw)
+                self._clear = None
+                self.stats["loops"] += 1
+                return True
+        return False
+
+    def _accept_loop(self, j: int, z: np.ndarray) -> bool:
+        """Add the closure, optimise, and keep it only when the optimum agrees with it."""
+        p = self.params
+        before = self.poses.copy()
+        n_before = len(self.constraints)
+        links_before = set(self._links)
+        self._constrain(self.cur, j, z, 0.05, 0.02, loop=True)
+        poses, err = optimize(self.poses, self.constraints)
+        if err[-1] > p.loop_max_error:
+            del self.constraints[n_before:]
+            self._links = links_before
+            self.poses = before
+            self.stats["loops_dropped"] += 1
+            return False
+        self.poses = poses
+        return True
+
+    # --- graph ---------------------------------------------------------------------------------
+    def graph(self) -> TopoGraph:
+        if self._graph is None:
+            self._graph = self._build_graph()
+        return self._graph
+
+    def _build_graph(self) -> TopoGraph:
+        meta = {"method": self.name, "stats": dict(self.stats), "constraints": len(self.constraints),
+                "loop_closures": sum(c.loop for c in self.constraints)}
+        return build_graph(self.poses, [loc.t for loc in self.locs], [loc.grid for loc in self.locs], self._field,
+                           self.constraints, self._floor_z or 0.0, self.params, meta)

@@ -1,0 +1,137 @@
+"""The `localgrid` mapper's graph: its locations, free-space vertices seen from them, and the edges
+whose straight segment both ends' grids show clear.
+
+An edge needs its two ends within `edge_length`, joined by a short chain of pose-graph
+constraints (so that their relative pose is trustworthy), and a segment that keeps the robot's
+clearance from every occupied cell in both ends' grids, over cells one of them saw free. Where
+free space lies farther than `satellite_spacing` from every vertex (a room's far corner, the far
+side of a table), a vertex is placed there, owned by the location whose grid saw it: it shares
+that location's anchor time and pose, and joins it and nearby locations by the same test.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..graph import TopoGraph
+from .localgrid_grid import LocalGrid, clear_from_centre, segment_check
+from .localgrid_posegraph import Constraint, between, chain_lengths, inverse, transform
+
+_LATTICE = 0.5      # candidate free-space vertices, m apart around each location
+_TAKEN_CELL = 0.25  # raster of space that already has a vertex near it, m
+
+
+def segment_free(xy0: np.ndarray, xy1: np.ndarray, owners: Sequence[int], poses: np.ndarray, grids: Sequence[LocalGrid],
+                 radius: float, p) -> bool:
+    """The map-frame segment xy0-xy1 keeps `radius` (m) from occupied cells in the grids of
+    `owners`, and each of its samples is observed free in at least one of them."""
+    union = None
+    for i in owners:
+        g = grids[i]
+        h = g.n / 2.0
+        ends = transform(inverse(poses[i]), np.array([xy0, xy1])) / g.resolution + h
+        blocked, known = segment_check(g.logodds, ends[0, 0], ends[0, 1], ends[1, 0], ends[1, 1], radius / g.resolution,
+                                       p.occupied_threshold, p.free_threshold)
+        if blocked:
+            return False
+        union = known if union is None else union[:len(known)] | known[:len(union)]
+    return union is not None and bool(union.mean() >= 0.95)
+
+
+def satellites(poses: np.ndarray, grids: Sequence[LocalGrid], field_of: Callable[[int], np.ndarray],
+               p) -> list[tuple[int, np.ndarray]]:
+    """Vertices for free space far from every location: (owner, map-frame xy) each.
+
+    Candidates lie on a lattice around each location, in free space its grid saw, reachable from
+    it in a straight line with the robot's clearance; taken in the locations' order, nearest
+    first, each where no vertex is within `satellite_spacing` yet.
+    """
+    if p.satellite_spacing <= 0 or len(poses) == 0:
+        return []
+    k = int(p.satellite_range / _LATTICE)
+    gx, gy = np.meshgrid(np.arange(-k, k + 1) * _LATTICE, np.arange(-k, k + 1) * _LATTICE)
+    local = np.column_stack([gx.ravel(), gy.ravel()])
+    r = np.hypot(local[:, 0], local[:, 1])
+    local = local[(r <= p.satellite_range) & (r >= p.satellite_spacing * 0.75)]
+    local = local[np.argsort(np.hypot(local[:, 0], local[:, 1]), kind="stable")]
+    cell = _TAKEN_CELL
+    lo = poses[:, :2].min(axis=0) - p.satellite_range - 1.0
+    hi = poses[:, :2].max(axis=0) + p.satellite_range + 1.0
+    shape = tuple(np.ceil((hi - lo) / cell).astype(int)[::-1] + 1)
+    taken = np.zeros(shape, bool)
+    rad = int(math.ceil(p.satellite_spacing / cell))
+    dr, dc = np.mgrid[-rad:rad + 1, -rad:rad + 1]
+    disc = (dr ** 2 + dc ** 2) * cell * cell <= p.satellite_spacing ** 2
+    dr, dc = dr[disc], dc[disc]
+
+    def cell_of(xy: np.ndarray) -> tuple[int, int]:
+        return int((xy[1] - lo[1]) / cell), int((xy[0] - lo[0]) / cell)
+
+    def stamp(xy: np.ndarray) -> None:
+        r0, c0 = cell_of(xy)
+        taken[np.clip(r0 + dr, 0, shape[0] - 1), np.clip(c0 + dc, 0, shape[1] - 1)] = True
+
+    for xy in poses[:, :2]:
+        stamp(xy)
+    out = []
+    for i in range(len(poses)):
+        g = grids[i]
+        ok = clear_from_centre(g.logodds, field_of(i), g.to_cells(local), p.robot_radius, p.free_threshold)
+        for xy in transform(poses[i], local[ok]):
+            if not taken[cell_of(xy)]:
+                out.append((i, xy))
+                stamp(xy)
+    return out
+
+
+def _transform_attr(frm: np.ndarray, to: np.ndarray) -> dict:
+    return {"transform": [round(float(v), 5) for v in between(frm, to)]}
+
+
+def build_graph(poses: np.ndarray, times: Sequence[float], grids: Sequence[LocalGrid], field_of: Callable[[int], np.ndarray],
+                constraints: list[Constraint], floor_z: float, p, meta: dict) -> TopoGraph:
+    """The graph of `poses` (N, 3) with anchor `times`, their `grids`, and the pose graph's
+    `constraints`; vertex positions and `anchor_pose`s are the poses, edge attributes the
+    relative transforms (x, y, yaw of the far end in the near end's frame)."""
+    n = len(poses)
+    if n == 0:
+        return TopoGraph((), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2), np.int64), np.zeros(0), meta=meta)
+    # tracking links: the robot drove between their ends, and the way was clear when each was made
+    driven = {(min(c.i, c.j), max(c.i, c.j)) for c in constraints if not c.loop}
+    strict, tolerant = p.robot_radius, max(p.robot_radius - p.clearance_tolerance, 0.0)
+    d = np.hypot(poses[:, None, 0] - poses[None, :, 0], poses[:, None, 1] - poses[None, :, 1])
+    limit = p.edge_chain * p.edge_length + 2.0
+    chain = chain_lengths(n, constraints, np.arange(n), limit)
+    edges, attrs = [], []
+    for a, b in zip(*np.nonzero(np.triu(d <= p.edge_length, 1))):
+        a, b = int(a), int(b)
+        if chain[a, b] > p.edge_chain * d[a, b] + 2.0:
+            continue
+        # a shortcut, whose sides nobody drove along, keeps the full radius
+        radius = tolerant if (a, b) in driven else strict
+        if segment_free(poses[a, :2], poses[b, :2], (a, b), poses, grids, radius, p):
+            edges.append((a, b))
+            attrs.append(_transform_attr(poses[a], poses[b]))
+    sats = satellites(poses, grids, field_of, p)
+    for k, (i, xy) in enumerate(sats):
+        here = np.array([xy[0], xy[1], poses[i, 2]])
+        edges.append((i, n + k))
+        attrs.append(_transform_attr(poses[i], here))
+        dj = np.hypot(poses[:, 0] - xy[0], poses[:, 1] - xy[1])
+        for j in np.flatnonzero(dj <= p.edge_length).tolist():
+            if j != i and chain[i, j] <= p.edge_chain * dj[j] + 2.0 and segment_free(xy, poses[j, :2], (i, j), poses,
+                                                                                     grids, strict, p):
+                edges.append((j, n + k))
+                attrs.append(_transform_attr(poses[j], here))
+    owners = [i for i, _ in sats]
+    xy = np.vstack([poses[:, :2], np.array([s for _, s in sats]).reshape(-1, 2)])
+    pos = np.column_stack([xy, np.full(len(xy), floor_z)])
+    t = np.concatenate([np.asarray(times, np.float64), np.asarray([times[i] for i in owners], np.float64)])
+    anchor = [[float(v) for v in poses[i]] for i in range(n)]
+    vattrs = tuple({"anchor_pose": anchor[i]} for i in range(n))
+    vattrs += tuple({"anchor_pose": anchor[i], "seen_from": i} for i in owners)
+    e = np.array(edges, np.int64).reshape(-1, 2)
+    return TopoGraph(tuple(range(len(xy))), pos, t, e, np.full(len(e), np.nan), "estimate", vattrs, tuple(attrs), meta)

@@ -1,0 +1,97 @@
+"""Loop-closure candidates and their geometric verification for the `localgrid` mapper.
+
+A candidate location is ranked by a polar place descriptor of the grids (Scan Context style:
+occupied polar bins, compared under every rotation), then verified: the obstacles the current
+grid holds around the robot are searched for in the candidate's grid (a correlative search over
+the window the drift allows, then Gauss-Newton from each peak and from the pose the map
+predicts), and the best pose is accepted only when it covers enough of the points, puts almost
+none in space the candidate saw free, has no rival pose in the window that fits as well, and
+puts almost none of the candidate's obstacles in space the current grid saw free.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .localgrid_grid import LocalGrid, polar_descriptor
+from .localgrid_match import refine, search, stats
+from .localgrid_posegraph import compose, inverse, transform, wrap
+
+RINGS, SECTORS = 10, 60
+_NO_PRIOR = np.zeros(3)
+
+
+def descriptor(grid: LocalGrid, pose: np.ndarray, occupied: float, radius: float) -> np.ndarray:
+    """(RINGS, SECTORS) occupancy of polar bins around `pose` (in the grid's frame), sectors from its heading."""
+    c = grid.to_cells(pose[None, :2])[0]
+    return polar_descriptor(grid.logodds, occupied, float(c[0]), float(c[1]), float(pose[2]), RINGS, SECTORS,
+                            radius / grid.resolution)
+
+
+def similarity(a: np.ndarray, b: np.ndarray) -> float:
+    """Best cosine similarity of two polar descriptors over sector shifts (rotations)."""
+    na, nb = float(a.sum()), float(b.sum())
+    if na == 0 or nb == 0:
+        return 0.0
+    fa, fb = np.fft.rfft(a, axis=1), np.fft.rfft(b, axis=1)
+    corr = np.fft.irfft((fa * np.conj(fb)).sum(axis=0), n=a.shape[1])
+    return float(corr.max() / math.sqrt(na * nb))
+
+
+def verify(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGrid, tgt_field: np.ndarray,
+           center: np.ndarray, gate: float, yaw_gate: float, p) -> np.ndarray | None:
+    """The robot's pose in the target grid's frame when the current grid matches it uniquely, else None.
+
+    rel: the robot's pose in the current grid's frame; center: where the map puts the robot in the
+    target's frame; gate, yaw_gate: the search window (m, rad); p: the mapper's parameters.
+    """
+    radius = p.grid_radius * 0.8
+    # what the current grid holds around the robot, in the robot's frame
+    src = transform(inverse(rel), cur.obstacle_points(p.occupied_threshold, p.match_spacing))
+    src = src[np.hypot(src[:, 0], src[:, 1]) < radius]
+    if len(src) < 30:
+        return None
+    if len(src) > 800:
+        src = src[np.linspace(0, len(src) - 1, 800).astype(int)]
+    # coarser steps (and a smoother likelihood) for wider windows; the refinement recovers the detail
+    step = 0.05 if gate <= 0.6 else 0.1 if gate <= 2.0 else 0.2
+    coarse = src if len(src) <= 400 else src[np.linspace(0, len(src) - 1, 400).astype(int)]
+    peaks = search(tgt_field, coarse, center, res=p.resolution, xy_window=gate, yaw_window=yaw_gate, xy_step=step,
+                   yaw_step=math.radians(1.5 if step < 0.2 else 2.5), sigma=max(0.1, step), peaks=5,
+                   separation=0.5, yaw_separation=math.radians(10))
+    scored = []
+    # the pose the map predicts is always a hypothesis: in a repeated structure it is the rival
+    # that tells a unique match from a periodic one
+    for start in [center] + [pk for pk, _ in peaks]:
+        pose, _, _ = refine(tgt_field, src, start, p.resolution, 0.25, 15, _NO_PRIOR)
+        seen, inl, bad = stats(tgt.logodds, tgt_field, src, pose, p.resolution, 0.1, p.occupied_threshold,
+                               p.free_threshold)
+        scored.append((inl, seen, bad, pose))
+    scored.sort(key=lambda s: -s[0])
+    inl, seen, bad, pose = scored[0]
+    n = len(src)
+    if seen < p.loop_min_overlap * n or inl < p.loop_min_inliers * seen or bad > p.loop_max_contradiction * seen:
+        return None
+    if math.hypot(pose[0] - center[0], pose[1] - center[1]) > gate + 0.2 or abs(wrap(pose[2] - center[2])) > yaw_gate + 0.05:
+        return None
+    for inl2, seen2, _, pose2 in scored[1:]:
+        far = math.hypot(pose2[0] - pose[0], pose2[1] - pose[1]) > 0.4 or abs(wrap(pose2[2] - pose[2])) > math.radians(8)
+        # a rival: as many matching points, or a part that overlaps less but matches as well
+        rival = inl2 >= p.loop_ambiguity * inl or (
+            seen2 >= p.loop_min_overlap * n and inl2 / seen2 >= p.loop_ambiguity * inl / seen)
+        if far and rival:
+            return None
+    # the other way round: the target's obstacles must not fall where the current grid saw free space
+    back = transform(compose(rel, inverse(pose)), tgt.obstacle_points(p.occupied_threshold, p.match_spacing))
+    back = back[np.hypot(back[:, 0] - rel[0], back[:, 1] - rel[1]) < radius]
+    if len(back):
+        seen_b, _, bad_b = stats(cur.logodds, cur_field, back, np.zeros(3), p.resolution, 0.1, p.occupied_threshold,
+                                 p.free_threshold)
+        if seen_b and bad_b > p.loop_max_contradiction * seen_b:
+            return None
+    pose = pose.copy()
+    pose[2] = wrap(pose[2])
+    return pose
+

@@ -1,0 +1,146 @@
+"""Planar poses and the pose graph of the `localgrid` mapper's locations.
+
+Poses are (x, y, yaw) arrays, metres and radians; `compose(a, b)` is a ⊕ b (b expressed in a's
+frame), `between(a, b)` is a^-1 ⊕ b. The pose graph holds one pose per location and relative-pose
+constraints between them; `optimize` is a sparse Gauss-Newton on the constraint residuals with a
+Huber weight on each constraint, node 0 held fixed (the map frame is the first location's).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
+
+
+def wrap(a):
+    """Angles wrapped to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a ⊕ b for (3,) or (N, 3) poses."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
+    return np.stack([a[..., 0] + c * b[..., 0] - s * b[..., 1], a[..., 1] + s * b[..., 0] + c * b[..., 1],
+                     wrap(a[..., 2] + b[..., 2])], axis=-1)
+
+
+def inverse(a: np.ndarray) -> np.ndarray:
+    a = np.asarray(a, np.float64)
+    c, s = np.cos(a[..., 2]), np.sin(a[..., 2])
+    return np.stack([-c * a[..., 0] - s * a[..., 1], s * a[..., 0] - c * a[..., 1], wrap(-a[..., 2])], axis=-1)
+
+
+def between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a^-1 ⊕ b: pose b seen from pose a."""
+    return compose(inverse(a), b)
+
+
+def transform(pose: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """(K, 2) points moved from the frame of `pose` into its parent frame."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    xy = np.asarray(xy, np.float64)
+    return np.column_stack([pose[0] + c * xy[:, 0] - s * xy[:, 1], pose[1] + s * xy[:, 0] + c * xy[:, 1]])
+
+
+@dataclass
+class Constraint:
+    """A measured relative pose `z` = P_i^-1 ⊕ P_j with standard deviations (metres, radians)."""
+
+    i: int
+    j: int
+    z: np.ndarray
+    sigma_xy: float
+    sigma_yaw: float
+    loop: bool = False
+
+
+def _residuals(poses: np.ndarray, ii: np.ndarray, jj: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """(M, 3) errors z^-1 ⊕ (P_i^-1 ⊕ P_j), the translation in z's frame."""
+    pred = between(poses[ii], poses[jj])
+    return between(z, pred)
+
+
+def optimize(poses: np.ndarray, constraints: list[Constraint], *, iterations: int = 10, huber: float = 3.0,
+             fixed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Optimised (N, 3) poses and each constraint's normalised error (M,), in standard deviations.
+
+    Gauss-Newton on sparse normal equations; a constraint whose error passes `huber` standard
+    deviations is down-weighted (IRLS), so that one bad constraint bends the map less.
+    """
+    x = np.array(poses, np.float64)
+    n, m = len(x), len(constraints)
+    if m == 0 or n < 2:
+        return x, np.zeros(m)
+    ii = np.array([c.i for c in constraints])
+    jj = np.array([c.j for c in constraints])
+    z = np.array([c.z for c in constraints], np.float64)
+    sig = np.array([[c.sigma_xy, c.sigma_xy, c.sigma_yaw] for c in constraints], np.float64)
+    for _ in range(iterations):
+        e = _residuals(x, ii, jj, z)
+        en = e / sig
+        norm = np.sqrt((en ** 2).sum(axis=1))
+        w = np.where(norm <= huber, 1.0, huber / np.maximum(norm, 1e-12))
+        # Jacobians of e w.r.t. P_i and P_j (first order, small-angle on the error)
+        ti, tj = x[ii], x[jj]
+        ci, si = np.cos(ti[:, 2]), np.sin(ti[:, 2])
+        cz, sz = np.cos(z[:, 2]), np.sin(z[:, 2])
+        dx, dy = tj[:, 0] - ti[:, 0], tj[:, 1] - ti[:, 1]
+        # e_xy = Rz^T (Ri^T (tj - ti) - tz); e_yaw = yaw_j - yaw_i - yaw_z
+        rit = np.stack([np.stack([ci, si], -1), np.stack([-si, ci], -1)], 1)          # Ri^T (M, 2, 2)
+        rzt = np.stack([np.stack([cz, sz], -1), np.stack([-sz, cz], -1)], 1)          # Rz^T
+        a = np.einsum("mij,mjk->mik", rzt, rit)                                       # Rz^T Ri^T
+        dri = np.stack([-si * dx + ci * dy, -ci * dx - si * dy], -1)                  # d(Ri^T d)/d yaw_i
+        dyaw_i = np.einsum("mij,mj->mi", rzt, dri)
+        jac_i = np.zeros((m, 3, 3))
+        jac_j = np.zeros((m, 3, 3))
+        jac_i[:, :2, :2] = -a
+        jac_i[:, :2, 2] = dyaw_i
+        jac_i[:, 2, 2] = -1.0
+        jac_j[:, :2, :2] = a
+        jac_j[:, 2, 2] = 1.0
+        sw = np.sqrt(w)[:, None] / sig                                                # (M, 3)
+        jac_i *= sw[:, :, None]
+        jac_j *= sw[:, :, None]
+        r = (e * sw).reshape(-1)
+        rows = np.repeat(np.arange(3 * m).reshape(m, 3, 1), 3, axis=2)
+        cols_i = np.broadcast_to((3 * ii)[:, None, None] + np.arange(3)[None, None, :], (m, 3, 3))
+        cols_j = np.broadcast_to((3 * jj)[:, None, None] + np.arange(3)[None, None, :], (m, 3, 3))
+        jac = sp.csr_matrix((np.concatenate([jac_i.ravel(), jac_j.ravel()]),
+                             (np.concatenate([rows.ravel(), rows.ravel()]),
+                              np.concatenate([cols_i.ravel(), cols_j.ravel()]))), shape=(3 * m, 3 * n))
+        keep = np.ones(3 * n, bool)
+        keep[3 * fixed:3 * fixed + 3] = False
+        jk = jac[:, keep]
+        h = (jk.T @ jk).tocsc() + sp.identity(int(keep.sum()), format="csc") * 1e-9
+        g = jk.T @ r
+        step = np.zeros(3 * n)
+        step[keep] = -spsolve(h, g)
+        x += step.reshape(n, 3)
+        x[:, 2] = wrap(x[:, 2])
+        if np.abs(step).max() < 1e-6:
+            break
+    e = _residuals(x, ii, jj, z) / sig
+    return x, np.sqrt((e ** 2).sum(axis=1))
+
+
+def chain_lengths(n: int, constraints: list[Constraint], sources, limit: float = np.inf) -> np.ndarray:
+    """Length (m) of the shortest chain of constraints from each of `sources` to every node:
+    (N,) for one source, (S, N) for several; inf where none is shorter than `limit`."""
+    from scipy.sparse.csgraph import dijkstra
+
+    if not constraints:
+        single = np.ndim(sources) == 0
+        src = np.atleast_1d(sources)
+        out = np.full((len(src), n), np.inf)
+        out[np.arange(len(src)), src] = 0.0
+        return out[0] if single else out
+    ii = np.fromiter((c.i for c in constraints), np.int64, len(constraints))
+    jj = np.fromiter((c.j for c in constraints), np.int64, len(constraints))
+    w = np.fromiter((max(math.hypot(c.z[0], c.z[1]), 0.05) for c in constraints), np.float64, len(constraints))
+    g = sp.csr_matrix((np.concatenate([w, w]), (np.concatenate([ii, jj]), np.concatenate([jj, ii]))), shape=(n, n))
+    return dijkstra(g, indices=sources, limit=limit)

@@ -1,0 +1,234 @@
+"""The `localgrid` mapper: end to end on a small scene, determinism, blind to ground truth, the
+pose graph and grid kernels on exactly known inputs, and repeated identical rooms that make scan
+matching ambiguous."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from topoeval.config import EvalConfig
+from topoeval.maps import FREE, OCCUPIED, OccupancyMap
+from topoeval.mappers import MapperError, get_mapper, run_mapper
+from topoeval.mappers.localgrid_grid import LocalGrid, segment_check
+from topoeval.mappers.localgrid_posegraph import Constraint, between, compose, inverse, optimize
+from topoeval.metrics import evaluate
+from topoeval.trajectory import Trajectory
+
+pytest.importorskip("trimesh")
+
+CFG = EvalConfig(nav_pairs=200)
+
+
+# --- worlds ------------------------------------------------------------------------------------
+ROOM, WALL = 4.0, 0.1
+
+
+def rooms_along_corridor(rooms: int = 4, room: float = ROOM, wall: float = WALL, res: float = 0.05) -> OccupancyMap:
+    """Identical square rooms north of a 2 m corridor, each with its door and a box at the same place."""
+    pitch = room + wall
+    w = int(round((rooms * pitch + wall) / res))
+    h = int(round((2.0 + wall + room + wall + wall) / res))
+    g = np.full((h, w), FREE, np.uint8)
+
+    def box(x0, y0, x1, y1, v=OCCUPIED):
+        g[int(round(y0 / res)):int(round(y1 / res)), int(round(x0 / res)):int(round(x1 / res))] = v
+
+    W, H = w * res, h * res
+    box(0, 0, W, wall)
+    box(0, H - wall, W, H)
+    box(0, 0, wall, H)
+    box(W - wall, 0, W, H)
+    ywall = wall + 2.0
+    box(0, ywall, W, ywall + wall)
+    for k in range(rooms):
+        x0 = wall + k * pitch
+        if k:
+            box(x0 - wall, ywall, x0, H)
+        box(x0 + 1.5, ywall, x0 + 2.5, ywall + wall, FREE)           # the door
+        box(x0 + 0.6, ywall + wall + 2.6, x0 + 1.3, ywall + wall + 3.3)  # a cabinet, same place in every room
+        box(x0 + 3.0, ywall + wall + 0.4, x0 + 3.4, ywall + wall + 1.4)  # a shelf
+    return OccupancyMap(g, res, (0.0, 0.0, 0.0), source="rooms-along-corridor")
+
+
+def waypoint_run(points, speed: float = 0.8, turn_rate: float = 1.2, rate_hz: float = 15.0) -> Trajectory:
+    """Drive straight between waypoints, turning on the spot to face each next one."""
+    poses = []
+    x, y = points[0]
+    yaw = math.atan2(points[1][1] - y, points[1][0] - x)
+    poses.append((x, y, yaw))
+    for nx, ny in points[1:]:
+        target = math.atan2(ny - y, nx - x)
+        d_yaw = (target - yaw + math.pi) % (2 * math.pi) - math.pi
+        for s in range(1, int(abs(d_yaw) / (turn_rate / rate_hz)) + 1):
+            poses.append((x, y, yaw + math.copysign(s * turn_rate / rate_hz, d_yaw)))
+        yaw = target
+        dist = math.hypot(nx - x, ny - y)
+        steps = max(int(dist / (speed / rate_hz)), 1)
+        for s in range(1, steps + 1):
+            poses.append((x + (nx - x) * s / steps, y + (ny - y) * s / steps, yaw))
+        x, y = nx, ny
+    poses = np.array(poses)
+    return Trajectory.from_planar(np.arange(len(poses)) / rate_hz, poses)
+
+
+def corridor_episode(tmp_path, noise_options=None, rooms: int = 4):
+    from topoeval.scenes import map_to_scene
+    from topoeval.sim import open_episode, simulate
+
+    m = rooms_along_corridor(rooms)
+    scene = map_to_scene(m, name="rooms")
+    pts = [(0.6, 1.05)]
+    for k in range(rooms):
+        cx = WALL + k * (ROOM + WALL) + ROOM / 2
+        pts += [(cx, 1.05), (cx, 3.6), (cx - 0.8, 4.6), (cx, 3.6), (cx, 1.05)]
+    pts += [(0.6, 1.05)]
+    path = simulate(scene, out=tmp_path / "rooms.episode", trajectory=waypoint_run(pts), noise="paper", seed=3,
+                    noise_options=noise_options, gt_map=m)
+    return open_episode(path)
+
+
+@pytest.fixture(scope="module")
+def rooms_episode(tmp_path_factory):
+    return corridor_episode(tmp_path_factory.mktemp("rooms"), noise_options={"sigma_w": 0.03})
+
+
+@pytest.fixture(scope="module")
+def small_episode(tmp_path_factory):
+    from topoeval.scenes import get_scene
+    from topoeval.sim import open_episode, simulate
+
+    path = simulate(get_scene("apartment:7"), out=tmp_path_factory.mktemp("apt") / "apt.episode", noise="paper",
+                    seed=1, max_length_m=30.0)
+    return open_episode(path)
+
+
+def _eval(graph, ep, poses):
+    est = ep.gt_trajectory() if poses == "gt" else ep.odom_trajectory()
+    return evaluate(graph, ep.gt_map, ep.gt_trajectory(), est, CFG).values
+
+
+# --- kernels on known inputs -----------------------------------------------------------------
+def test_pose_algebra_round_trips():
+    a, b = np.array([1.0, -2.0, 0.7]), np.array([0.3, 0.4, -2.9])
+    np.testing.assert_allclose(compose(a, between(a, b)), b, atol=1e-12)
+    np.testing.assert_allclose(compose(a, inverse(a)), 0.0, atol=1e-12)
+
+
+def test_pose_graph_closes_a_square():
+    # four 2 m sides with a small turn error, closed by a loop constraint back to the start
+    side = np.array([2.0, 0.0, math.pi / 2 + 0.05])
+    poses = [np.zeros(3)]
+    for _ in range(3):
+        poses.append(compose(poses[-1], side))
+    cons = [Constraint(i, i + 1, side, 0.05, 0.02) for i in range(3)]
+    cons.append(Constraint(3, 0, np.array([2.0, 0.0, math.pi / 2]), 0.01, 0.005, loop=True))
+    out, err = optimize(np.array(poses), cons)
+    np.testing.assert_allclose(out[0], 0.0, atol=1e-12)  # the first location stays put
+    closing = between(out[3], out[0])
+    np.testing.assert_allclose(closing, [2.0, 0.0, math.pi / 2], atol=0.02)
+    assert err.max() < 3.0
+
+
+def test_segment_check_sees_walls_and_clearance():
+    g = LocalGrid(40, 0.1)
+    g.logodds[:] = -1.0
+    g.logodds[:, 30] = 2.0  # a wall of cells whose centres are at x = 1.05 m
+    h = 20.5  # the centre of cell (20, 20), x = 0.05 m
+    assert segment_check(g.logodds, h, h, h + 8, h, 1.5, 0.6, -0.4)[0] is False  # ends 2 cells short of it
+    assert segment_check(g.logodds, h, h, h + 9, h, 1.5, 0.6, -0.4)[0] is True   # 1 cell: within the clearance
+    assert segment_check(g.logodds, h, h, h + 12, h, 0.0, 0.6, -0.4)[0] is True  # through it
+    blocked, known = segment_check(g.logodds, h, h, h + 100, h, 0.0, 0.6, -0.4)
+    assert blocked  # leaves the grid
+
+
+def test_params_are_validated():
+    with pytest.raises(MapperError, match="spacing"):
+        get_mapper("localgrid", spacing=0.0)
+    with pytest.raises(MapperError, match="min_spacing"):
+        get_mapper("localgrid", spacing=0.5, min_spacing=0.6)
+
+
+# --- end to end --------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def small_graph(small_episode):
+    return run_mapper(small_episode, "localgrid")
+
+
+def _check_navigable(graph, episode, poses, max_p_obstacle=0.02):
+    assert graph.has_anchor_times()
+    assert all(len(a["anchor_pose"]) == 3 for a in graph.vertex_attrs)
+    v = _eval(graph, episode, poses)
+    assert v["components"] == 1
+    assert v["p_obstacle"] <= max_p_obstacle
+    assert v["consistency"] >= 0.95
+    assert v["success"] >= 0.9
+    assert v["coverage"] >= 0.8
+
+
+def test_small_scene_odometry(small_graph, small_episode):
+    _check_navigable(small_graph, small_episode, "odom")
+    assert small_graph.meta["method"] == "localgrid" and small_graph.frame == "estimate"
+
+
+def test_small_scene_ground_truth_poses(small_episode):
+    graph = run_mapper(small_episode, "localgrid", poses="gt")
+    _check_navigable(graph, small_episode, "gt")
+
+
+def test_lidar_episode(tmp_path):
+    """A planar lidar 0.3 m above the floor: table tops higher up are in the map's obstacle band
+    but invisible to it, so an edge under a table may cross one."""
+    from topoeval.scenes import get_scene
+    from topoeval.sim import open_episode, simulate
+
+    ep = open_episode(simulate(get_scene("apartment:7"), out=tmp_path / "lidar.episode", sensor="lidar", noise="paper",
+                               seed=1, max_length_m=30.0))
+    graph = run_mapper(ep, "localgrid")
+    assert graph.num_vertices > 10
+    _check_navigable(graph, ep, "odom", max_p_obstacle=0.05)
+
+
+def test_edges_carry_relative_transforms(small_graph):
+    pos = small_graph.positions
+    for (a, b), attrs in zip(small_graph.edges.tolist(), small_graph.edge_attrs):
+        dx, dy, _ = attrs["transform"]
+        assert math.hypot(dx, dy) == pytest.approx(math.hypot(*(pos[b, :2] - pos[a, :2])), abs=1e-3)
+
+
+def test_deterministic(small_graph, small_episode):
+    again = run_mapper(small_episode, "localgrid")
+    assert again.ids == small_graph.ids
+    np.testing.assert_array_equal(again.positions, small_graph.positions)
+    np.testing.assert_array_equal(again.edges, small_graph.edges)
+    np.testing.assert_array_equal(again.anchor_times, small_graph.anchor_times)
+
+
+def test_never_reads_ground_truth(small_graph, small_episode):
+    """The same episode with its ground-truth poses replaced by garbage gives the same graph."""
+    from topoeval.sim import open_episode
+
+    poisoned = open_episode(small_episode.path)
+    garbage = np.random.default_rng(0).normal(size=small_episode.gt_poses.shape) * 100.0
+    poisoned.__dict__["gt_poses"] = garbage  # what frames() hands out as each frame's gt_pose
+    assert np.array_equal(next(poisoned.frames(0, 1)).gt_pose, garbage[0])
+    dirty = run_mapper(poisoned, "localgrid")
+    np.testing.assert_array_equal(small_graph.positions, dirty.positions)
+    np.testing.assert_array_equal(small_graph.edges, dirty.edges)
+    np.testing.assert_array_equal(small_graph.anchor_times, dirty.anchor_times)
+
+
+# --- ambiguous scan matching ---------------------------------------------------------------------
+@pytest.mark.parametrize("wide", [False, True])
+def test_identical_rooms_are_not_linked(rooms_episode, wide):
+    """Repeated identical rooms: a wrong loop closure would join two rooms (edges through walls,
+    distant places merged). With `wide`, the loop search window spans neighbouring rooms, so only
+    the uniqueness and free-space checks stand between the mapper and a false closure."""
+    params = {"loop_gate": 5.0, "loop_gate_max": 6.0} if wide else {}
+    graph = run_mapper(rooms_episode, "localgrid", params=params)
+    v = _eval(graph, rooms_episode, "odom")
+    assert v["p_obstacle"] <= 0.02
+    assert v["consistency"] >= 0.95
+    assert v["components"] == 1
