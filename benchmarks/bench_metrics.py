@@ -155,7 +155,6 @@ def run(name: str, m: OccupancyMap, n_vertices: int, n_edges: int, n_pairs: int,
     best = min(times)
     print(f"\n== {name}: {m.width}x{m.height} cells at {m.resolution} m, {graph.num_vertices} vertices, "
           f"{graph.num_edges} edges, {n_pairs} pairs")
-    corners = result.details["pairs"]  # noqa: F841  (kept for debugging)
     for k, v in result.timings.items():
         print(f"  {k:<24} {v:8.3f} s")
     print(f"  whole evaluation (best of 3) {best:.3f} s   (runs: {', '.join(f'{t:.3f}' for t in times)})")

@@ -92,7 +92,9 @@ def test_interrupted_run_resumes(tmp_path):
     proc.wait()
     done = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "cache").rglob("*") if p.is_file()}
     assert done, "nothing finished before the kill"
-    assert not list(tmp_path.rglob("*.tmp")) or True  # temporary files may remain, never half results
+    # whatever the kill interrupted, no result file is half written
+    for p in list((tmp_path / "cases").glob("*.json")) + list((tmp_path / "cache" / "evals").glob("*.json")):
+        json.loads(p.read_text())
     assert main(["bench", "--out", str(tmp_path), *BASE, "--method", CRUMBS, "--method", "skeleton"]) == 0
     after = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "cache").rglob("*") if p.is_file()}
     assert all(after[name] == mtime for name, mtime in done.items())

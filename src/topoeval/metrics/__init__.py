@@ -38,13 +38,6 @@ def height_mask(gt_positions: np.ndarray, threshold: float | None, floor_z: floa
     return gt_positions[:, 2] - floor_z <= threshold
 
 
-def _world(m: OccupancyMap, cfg: EvalConfig, cache: dict) -> GridWorld:
-    key = (id(m), cfg.unknown_as, cfg.inflate, cfg.robot_radius)
-    if key not in cache:
-        cache[key] = GridWorld(m, cfg.unknown_as, cfg.robot_radius if cfg.inflate else 0.0)
-    return cache[key]
-
-
 def evaluate_positions(
     graph: TopoGraph,
     gt_positions: np.ndarray,
@@ -182,7 +175,7 @@ def evaluate(
 
     cfg = config or EvalConfig()
     t0 = time.perf_counter()
-    world = _world(occupancy_map, cfg, {})
+    world = GridWorld(occupancy_map, cfg.unknown_as, cfg.robot_radius if cfg.inflate else 0.0)
     gt_pos, mode = reconstruct_positions(graph, gt_trajectory, est_trajectory, mode=cfg.reconstruction,
                                          time_tolerance=cfg.time_tolerance)
     t_rec = time.perf_counter() - t0
