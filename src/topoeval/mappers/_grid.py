@@ -13,6 +13,8 @@ import math
 import numba
 import numpy as np
 
+from .._raster import walk, walk_buffers
+
 
 @numba.njit(cache=True, nogil=True)
 def _integrate(logodds, stamp, mark, frame_id, t, x0, y0, ends, hit, l_hit, l_miss, l_min, l_max,
@@ -36,33 +38,16 @@ def _integrate(logodds, stamp, mark, frame_id, t, x0, y0, ends, hit, l_hit, l_mi
                     mark[r, c] = frame_id
                     logodds[r, c] = max(logodds[r, c] + l_miss, l_min)
                     stamp[r, c] = t
-    # the cells each ray crosses (Amanatides-Woo), its end cell too when it is not a return
+    # the cells each ray crosses, its end cell too when it is not a return
+    cols, rows = walk_buffers(x0, y0, ends)
     for k in range(ends.shape[0]):
-        x1, y1 = ends[k, 0], ends[k, 1]
-        cx, cy = int(math.floor(x0)), int(math.floor(y0))
-        ex, ey = int(math.floor(x1)), int(math.floor(y1))
-        dx, dy = x1 - x0, y1 - y0
-        sx = 1 if dx > 0 else -1
-        sy = 1 if dy > 0 else -1
-        tdx = abs(1.0 / dx) if dx != 0 else np.inf
-        tdy = abs(1.0 / dy) if dy != 0 else np.inf
-        tmx = ((cx + 1 - x0) if dx > 0 else (x0 - cx)) * tdx if dx != 0 else np.inf
-        tmy = ((cy + 1 - y0) if dy > 0 else (y0 - cy)) * tdy if dy != 0 else np.inf
-        steps = abs(ex - cx) + abs(ey - cy)
-        last = steps if hit[k] else steps + 1
-        for i in range(last):
+        n = walk(x0, y0, ends[k, 0], ends[k, 1], cols, rows)
+        for i in range(n - 1 if hit[k] else n):
+            cx, cy = cols[i], rows[i]
             if 0 <= cx < w and 0 <= cy < h and mark[cy, cx] != frame_id:
                 mark[cy, cx] = frame_id
                 logodds[cy, cx] = max(logodds[cy, cx] + l_miss, l_min)
                 stamp[cy, cx] = t
-            if i == steps:
-                break
-            if tmx < tmy:
-                cx += sx
-                tmx += tdx
-            else:
-                cy += sy
-                tmy += tdy
 
 
 class GrowingGrid:

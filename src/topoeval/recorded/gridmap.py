@@ -13,6 +13,8 @@ import math
 import numba
 import numpy as np
 
+from .._raster import walk, walk_length
+
 from ..errors import InputError
 from ..maps import FREE, OCCUPIED, UNKNOWN, OccupancyMap
 
@@ -20,28 +22,18 @@ from ..maps import FREE, OCCUPIED, UNKNOWN, OccupancyMap
 @numba.njit(cache=True, nogil=True)
 def _trace(starts, ends, hit, hits, passes):  # pragma: no cover - compiled
     h, w = hits.shape
+    longest = 1
+    for r in range(starts.shape[0]):
+        longest = max(longest, walk_length(starts[r, 0], starts[r, 1], ends[r, 0], ends[r, 1]))
+    cols, rows = np.empty(longest, dtype=np.int64), np.empty(longest, dtype=np.int64)
     for r in range(starts.shape[0]):
         x0, y0 = starts[r, 0], starts[r, 1]
         x1, y1 = ends[r, 0], ends[r, 1]
-        cx, cy = int(math.floor(x0)), int(math.floor(y0))
         ex, ey = int(math.floor(x1)), int(math.floor(y1))
-        dx, dy = x1 - x0, y1 - y0
-        sx = 1 if dx > 0 else -1
-        sy = 1 if dy > 0 else -1
-        tdx = abs(1.0 / dx) if dx != 0 else np.inf
-        tdy = abs(1.0 / dy) if dy != 0 else np.inf
-        tmx = ((cx + 1 - x0) if dx > 0 else (x0 - cx)) * tdx if dx != 0 else np.inf
-        tmy = ((cy + 1 - y0) if dy > 0 else (y0 - cy)) * tdy if dy != 0 else np.inf
-        steps = abs(ex - cx) + abs(ey - cy)
-        for _ in range(steps):
-            if 0 <= cx < w and 0 <= cy < h:
-                passes[cy, cx] += 1
-            if tmx < tmy:
-                cx += sx
-                tmx += tdx
-            else:
-                cy += sy
-                tmy += tdy
+        n = walk(x0, y0, x1, y1, cols, rows)
+        for i in range(n - 1):  # every cell before the end
+            if 0 <= cols[i] < w and 0 <= rows[i] < h:
+                passes[rows[i], cols[i]] += 1
         if 0 <= ex < w and 0 <= ey < h:
             if hit[r]:
                 hits[ey, ex] += 1
