@@ -168,6 +168,35 @@ def test_run_mapper_feeds_odometry_unless_told_gt(corridor):
         run_mapper(corridor, Chain(), params={"spacing": 1.0})
 
 
+class SelfPosed(Chain):
+    """A mapper that estimates its own poses: here in a frame turned by 0.3 rad and shifted by
+    0.5 m, stated per vertex as `anchor_pose` together with the position."""
+
+    name = "self-posed"
+
+    def graph(self) -> TopoGraph:
+        g = super().graph()
+        yaw = 0.3
+        c, s = math.cos(yaw), math.sin(yaw)
+        rot = np.array([[c, -s], [s, c]])
+        xy = g.positions[:, :2] @ rot.T + [0.0, 0.5]
+        attrs = tuple({"anchor_pose": [float(x), float(y), yaw]} for x, y in xy)
+        return g.replace(positions=np.column_stack([xy, g.positions[:, 2]]), vertex_attrs=attrs)
+
+
+def test_own_poses_are_reconstructed_even_from_ground_truth(corridor):
+    from topoeval.metrics import reconstruct_positions
+
+    ep = corridor
+    g = run_mapper(ep, SelfPosed(spacing=0.5), poses="gt")
+    # the positions are the method's estimate, not the ground truth it was given
+    assert g.frame == "estimate" and np.abs(g.positions[:, 1]).max() > 0.4
+    pos, mode = reconstruct_positions(g, ep.gt_trajectory(), ep.gt_trajectory())
+    assert mode == "se2+anchor_poses"
+    np.testing.assert_allclose(pos[:, 1], 0.0, atol=1e-6)
+    assert run_mapper(ep, Chain(spacing=0.5), poses="gt").frame == "ground_truth"
+
+
 def test_a_failing_frame_is_reported_with_its_index(corridor):
     with pytest.raises(MapperError, match=r"failed on frame 7 .*ValueError: broken sensor"):
         run_mapper(corridor, Chain(fail_at=7))

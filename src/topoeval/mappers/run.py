@@ -11,6 +11,7 @@ import numpy as np
 
 from ..errors import TopoevalError
 from ..graph import TopoGraph
+from ..metrics.reconstruct import anchor_poses
 from ..sim.episode import Episode, open_episode
 from .base import Mapper, MapperError, MapperFrame
 from .registry import get_mapper
@@ -42,11 +43,12 @@ def run_mapper(
 
     method: a registered name, an entry point name, "package.module:ClassName", or a ready Mapper
     (then `params` must be empty). poses: "odom" (the default: what a robot has) or "gt" (the
-    ground-truth poses; the graph is then in the ground-truth frame). The mapper never sees the
-    other pose, nor the ground-truth map. A mapper that declares `positions_from_ground_truth`
-    gets its vertices placed at the ground-truth positions of their anchor times (frame
-    "ground_truth"). meta records method, params, poses and episode. progress(done, total) is
-    called after each frame.
+    ground-truth poses; the graph is then in the ground-truth frame, unless every vertex carries
+    an `anchor_pose`: a method that estimates its own poses is reconstructed from them, whatever
+    poses it was given, SPEC §3). The mapper never sees the other pose, nor the ground-truth map.
+    A mapper that declares `positions_from_ground_truth` gets its vertices placed at the
+    ground-truth positions of their anchor times (frame "ground_truth"). meta records method,
+    params, poses and episode. progress(done, total) is called after each frame.
     """
     ep = episode if isinstance(episode, Episode) else open_episode(episode)
     if isinstance(method, Mapper):
@@ -77,7 +79,7 @@ def run_mapper(
         raise MapperError(f"mapper {label!r} returned a {type(graph).__name__}, not a TopoGraph")
     if graph.num_vertices and not graph.has_anchor_times():
         raise MapperError(f"mapper {label!r} returned vertices without anchor times")
-    frame_name = "ground_truth" if poses == "gt" else "estimate"
+    frame_name = "ground_truth" if poses == "gt" and anchor_poses(graph) is None else "estimate"
     positions = graph.positions
     if mapper.positions_from_ground_truth and graph.num_vertices:
         pos, _ = ep.gt_trajectory().poses_at(graph.anchor_times, tolerance=0.05)
