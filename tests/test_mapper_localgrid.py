@@ -105,6 +105,11 @@ def small_episode(tmp_path_factory):
     return open_episode(path)
 
 
+def _planar(traj, t):
+    """(x, y, yaw) of a trajectory at time t."""
+    return traj.planar()[int(np.argmin(np.abs(traj.timestamps - t)))]
+
+
 def _eval(graph, ep, poses):
     est = ep.gt_trajectory() if poses == "gt" else ep.odom_trajectory()
     return evaluate(graph, ep.gt_map, ep.gt_trajectory(), est, CFG).values
@@ -132,6 +137,52 @@ def test_pose_graph_closes_a_square():
     assert err.max() < 3.0
 
 
+def _track_errors(filt, jumps: bool, seed: int, frames: int = 1500, dt: float = 1 / 15) -> np.ndarray:
+    """Mean (xy, yaw) error of a pose filter along a winding drive, given matches of the true pose
+    with 2 cm / 5 mrad jitter and odometry that is exact, or biased as SPEC §5 models it (a held
+    bias on speed and turn rate, redrawn every 10 s)."""
+    rng = np.random.default_rng(seed)
+    truth, bias = np.zeros(3), np.zeros(2)
+    cov = np.diag([0.02 ** 2, 0.02 ** 2, 0.005 ** 2])
+    errs = []
+    for k in range(frames):
+        if jumps and k % 150 == 0:
+            bias = rng.normal(0.0, [0.0075, 0.015])
+        step = np.array([0.1, 0.0, 0.03 * math.sin(k / 40)])
+        truth = compose(truth, step)
+        filt.predict(step + np.array([bias[0] * dt, 0.0, bias[1] * dt]), dt)
+        filt.correct(truth + rng.normal(0.0, [0.02, 0.02, 0.005]), cov)
+        e = filt.pose - truth
+        errs.append((math.hypot(e[0], e[1]), abs(math.remainder(e[2], math.tau))))
+    return np.mean(errs, axis=0)
+
+
+def test_two_mode_filter_follows_exact_odometry_and_corrects_a_biased_one():
+    from topoeval.mappers.localgrid_track import ModeFilter, PoseFilter
+
+    def biased():
+        return PoseFilter(motion_noise=0.01, turn_noise=0.01, bias_walk_v=0.0025, bias_walk_w=0.005)
+
+    def steady():
+        return PoseFilter(motion_noise=0.002, turn_noise=0.002, bias_walk_v=0.0, bias_walk_w=0.0, bias_v0=0.0,
+                          bias_w0=0.0, floor_xy=2e-4, floor_yaw=1e-4)
+
+    def run(make, jumps):
+        return np.mean([_track_errors(make(), jumps, seed) for seed in range(4)], axis=0)
+
+    both = lambda: ModeFilter(biased(), steady(), 0.995)  # noqa: E731
+    exact_one, exact_two = run(biased, False), run(both, False)
+    # exact odometry: learning biases from jittery matches only adds error; the steady mode does not
+    assert np.all(exact_two < 0.75 * exact_one)
+    f = both()
+    _track_errors(f, False, 0)
+    assert f.mu[1] > 0.9
+    # biased odometry: as good as the bias-estimating filter alone; the steady mode alone is lost
+    jumps_one, jumps_two = run(biased, True), run(both, True)
+    assert np.all(jumps_two < 1.1 * jumps_one)
+    assert run(steady, True)[0] > 100 * jumps_two[0]
+
+
 def test_segment_check_sees_walls_and_clearance():
     g = LocalGrid(40, 0.1)
     g.logodds[:] = -1.0
@@ -142,6 +193,37 @@ def test_segment_check_sees_walls_and_clearance():
     assert segment_check(g.logodds, h, h, h + 12, h, 0.0, 0.6, -0.4)[0] is True  # through it
     blocked, known = segment_check(g.logodds, h, h, h + 100, h, 0.0, 0.6, -0.4)
     assert blocked  # leaves the grid
+
+
+def test_a_corner_between_two_frames_is_bridged():
+    """Sparse frames can put the robot round a corner from its location, with no straight clear
+    way back: the mapper finds a corner point with a clear way to both, and the graph joins the
+    two through it."""
+    from topoeval.mappers.localgrid import _Location
+    from topoeval.mappers.localgrid_graph import build_graph
+
+    m = get_mapper("localgrid", grid_radius=3.0)
+    g = LocalGrid(120, 0.05)
+    g.logodds[:] = -2.0                                   # seen free
+    g.logodds[66:78, 66:78] = 3.0                         # a block at x, y in [0.3, 0.9] m
+    m.locs = [_Location(g, 0.0)]
+    rel = np.array([1.2, 1.2, 0.0])
+    assert not m._clear_to(0, rel)
+    b = m._bridge(0, rel)
+    assert b is not None and m._clear_between(0, np.zeros(2), b) and m._clear_between(0, b, rel[:2])
+    detour = math.hypot(*b) + math.hypot(*(rel[:2] - b))
+    assert detour < 1.35 * math.hypot(*rel[:2])            # round the block's corner, not far out
+    g.logodds[:, 66:78] = 3.0                             # a wall right across: no way round
+    assert m._bridge(0, rel) is None
+    g.logodds[:, 66:78] = -2.0
+    g.logodds[66:78, 66:78] = 3.0
+    poses = np.array([[0.0, 0.0, 0.0], [1.2, 1.2, 0.0]])
+    cons = [Constraint(0, 1, rel, 0.02, 0.005)]
+    graph = build_graph(poses, [0.0, 3.0], [g, g], lambda i: np.zeros((120, 120), np.float32), cons, 0.0,
+                        m.params.__class__(grid_radius=3.0, satellite_spacing=0.0), {}, [(0, 1, b)])
+    assert graph.num_vertices == 3 and {tuple(e) for e in graph.edges.tolist()} == {(0, 2), (1, 2)}
+    np.testing.assert_allclose(graph.positions[2, :2], b)
+    assert graph.vertex_attrs[2]["seen_from"] == 0
 
 
 def test_params_are_validated():
@@ -227,8 +309,18 @@ def test_identical_rooms_are_not_linked(rooms_episode, wide):
     distant places merged). With `wide`, the loop search window spans neighbouring rooms, so only
     the uniqueness and free-space checks stand between the mapper and a false closure."""
     params = {"loop_gate": 5.0, "loop_gate_max": 6.0} if wide else {}
-    graph = run_mapper(rooms_episode, "localgrid", params=params)
+    mapper = get_mapper("localgrid", **params)
+    graph = run_mapper(rooms_episode, mapper)
     v = _eval(graph, rooms_episode, "odom")
     assert v["p_obstacle"] <= 0.02
     assert v["consistency"] >= 0.95
     assert v["components"] == 1
+    # every closure kept joins the right places: its relative pose is the true one between the
+    # two locations' frames (the robot's true poses when each was made)
+    gt = rooms_episode.gt_trajectory()
+    loops = [c for c in mapper.constraints if c.loop]
+    for c in loops:
+        true = between(_planar(gt, mapper.locs[c.i].t), _planar(gt, mapper.locs[c.j].t))
+        assert math.hypot(*(c.z[:2] - true[:2])) < 0.3 and abs(math.remainder(c.z[2] - true[2], math.tau)) < 0.05
+    if wide:
+        assert mapper.stats["loop_tries"] > 50  # the wide window did put rival rooms in reach

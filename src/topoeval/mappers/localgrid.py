@@ -8,12 +8,14 @@ places by appearance alone link through walls (TSGM). This mapper addresses both
 - Each location (vertex) keeps a local log-odds grid of what was seen around it, in its own frame.
   The robot tracks its pose relative to the current location: odometry predicts it, Gauss-Newton
   matching of the frame's obstacle points on the location's distance field corrects it, and a
-  Kalman filter that also estimates the odometry's speed and turn-rate biases fuses the two
-  (`localgrid_track`). Drift never accumulates beyond the current location.
+  two-mode Kalman filter fuses the two (`localgrid_track`): one mode estimates the odometry's
+  speed and turn-rate biases, the other trusts the odometry; the matches tell which holds.
+  Drift never accumulates beyond the current location.
 - A new location is made when the robot is `spacing` away from every location it can attach to,
   or when the straight way back to the current one would lose the robot's clearance. Its grid
   starts with the latest frames integrated in its own frame (and its predecessor's grid, damped),
-  and a pose-graph constraint joins it to its predecessor.
+  and a pose-graph constraint joins it to its predecessor. Where sparse frames put the robot
+  round a corner with no clear way back, a vertex at the corner bridges the two.
 - Before making one, the mapper looks for a known location to return to (`localgrid_loops`):
   candidates inside a gate that grows with the constraint chain between them (the drift they
   may have), ranked by a polar place descriptor, each verified geometrically — enough overlap,
@@ -47,7 +49,7 @@ from .localgrid_grid import LocalGrid, integrate_rays, segment_check, thin
 from .localgrid_loops import descriptor, similarity, verify
 from .localgrid_match import distance_field, refine
 from .localgrid_posegraph import Constraint, between, chain_lengths, compose, inverse, optimize, transform, wrap
-from .localgrid_track import PoseFilter
+from .localgrid_track import ModeFilter, PoseFilter
 from .registry import register_mapper
 
 
@@ -72,6 +74,9 @@ class LocalGridParams:
     turn_noise: float = param(0.01, "odometry turn noise per radian turned and metre moved, beyond its biases (rad)")
     bias_walk_v: float = param(0.0025, "how fast the odometry's speed bias may change, m/s per sqrt(s)")
     bias_walk_w: float = param(0.005, "how fast the odometry's turn-rate bias may change, rad/s per sqrt(s)")
+    steady_noise: float = param(0.2, "a second mode of the pose filter trusts the odometry: no biases, and this share "
+                                "of its noise (0: one mode only); the matches tell which mode holds")
+    mode_stay: float = param(0.995, "chance per frame that the odometry stays in the mode it was in")
     match_noise_xy: float = param(0.02, "frame-to-frame jitter of a scan match, m")
     match_noise_yaw: float = param(0.005, "frame-to-frame jitter of a scan match, rad")
     track_max_rms: float = param(0.15, "a match whose inlier distances have a larger rms is not used, m")
@@ -86,9 +91,10 @@ class LocalGridParams:
     loop_candidates: int = param(3, "locations tried per loop-closure attempt, best descriptor first")
     loop_every: int = param(8, "frames between loop-closure attempts while no new location is needed")
     loop_min_overlap: float = param(0.5, "a closure needs this share of points on cells the other grid observed")
-    loop_min_inliers: float = param(0.7, "and this share of those on its obstacles")
-    loop_max_contradiction: float = param(0.05, "and at most this share in space it saw free (both ways)")
-    loop_ambiguity: float = param(0.85, "a closure is rejected when another pose in the window scores this fraction of the best")
+    loop_min_inliers: float = param(0.8, "and this share of those on its obstacles")
+    loop_max_contradiction: float = param(0.1, "and at most this share in space it saw free (and twice this share of its "
+                                          "obstacles in space the current grid saw free)")
+    loop_ambiguity: float = param(0.9, "a closure is rejected when another pose in the window scores this fraction of the best")
     loop_max_error: float = param(4.0, "a closure whose optimised error exceeds this many standard deviations is dropped")
     free_threshold: float = param(-0.4, "log-odds below which a cell is free")
     occupied_threshold: float = param(0.6, "log-odds above which a cell is occupied")
@@ -102,6 +108,8 @@ class LocalGridParams:
             check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
         check(self.robot_height > self.floor_clearance, "robot_height must be above floor_clearance")
         check(0 <= self.carry_scale <= 1, f"carry_scale must be in [0, 1], got {self.carry_scale}")
+        check(self.steady_noise >= 0, f"steady_noise must be >= 0, got {self.steady_noise}")
+        check(0.5 <= self.mode_stay < 1, f"mode_stay must be in [0.5, 1), got {self.mode_stay}")
         check(self.carry_frames >= 0, f"carry_frames must be >= 0, got {self.carry_frames}")
         check(self.min_spacing < self.spacing, "min_spacing must be below spacing")
         check(self.loop_candidates >= 0 and self.loop_every >= 1, "loop_candidates >= 0 and loop_every >= 1")
@@ -148,15 +156,24 @@ class LocalGridMapper(Mapper):
         self._recent: deque = deque(maxlen=max(self.params.carry_frames, 1))
         self._floor_z: float | None = None
         self._clear: tuple[np.ndarray, float] | None = None
+        # (parent, child, xy in the parent's frame): vertices round a corner between two locations
+        self.bridges: list[tuple[int, int, np.ndarray]] = []
         self._since_loop = 0
         self._chain_cache: tuple | None = None
         self._graph: TopoGraph | None = None
-        self.stats = {"frames": 0, "tracked": 0, "loop_tries": 0, "loops": 0, "loops_dropped": 0, "switches": 0}
+        self.stats = {"frames": 0, "tracked": 0, "loop_tries": 0, "loops": 0, "loops_dropped": 0, "switches": 0,
+                      "bridges": 0}
 
-    def _new_filter(self) -> PoseFilter:
+    def _new_filter(self) -> PoseFilter | ModeFilter:
         p = self.params
-        return PoseFilter(motion_noise=p.motion_noise, turn_noise=p.turn_noise, bias_walk_v=p.bias_walk_v,
-                          bias_walk_w=p.bias_walk_w)
+        biased = PoseFilter(motion_noise=p.motion_noise, turn_noise=p.turn_noise, bias_walk_v=p.bias_walk_v,
+                            bias_walk_w=p.bias_walk_w)
+        if p.steady_noise <= 0:
+            return biased
+        k = p.steady_noise
+        steady = PoseFilter(motion_noise=p.motion_noise * k, turn_noise=p.turn_noise * k, bias_walk_v=0.0, bias_walk_w=0.0,
+                            bias_v0=0.0, bias_w0=0.0, floor_xy=1e-3 * k, floor_yaw=5e-4 * k)
+        return ModeFilter(biased, steady, p.mode_stay)
 
     @property
     def rel(self) -> np.ndarray:
@@ -242,7 +259,8 @@ class LocalGridMapper(Mapper):
             return False
         # a loose fit (sparse or noisy returns) is trusted less
         loose = max(1.0, rms / 0.03)
-        if not self.filter.correct(pose, p.match_noise_xy * loose, p.match_noise_yaw * loose):
+        cov = np.diag([p.match_noise_xy ** 2, p.match_noise_xy ** 2, p.match_noise_yaw ** 2]) * loose ** 2
+        if not self.filter.correct(pose, cov):
             return False
         self.stats["tracked"] += 1
         return True
@@ -305,10 +323,12 @@ class LocalGridMapper(Mapper):
         chain = self._chain(self.cur)
         # a location joined by a short chain is switched to when nearer than the current one
         trusted = np.flatnonzero((chain <= p.trust_chain) & (dist < min(d_cur - 0.1 * p.spacing, p.spacing)))
-        if len(trusted):
-            j = int(trusted[np.argmin(dist[trusted])])
-            self._switch(j, pts)
-            return
+        # nearest first, and only to a location with a clear way to the robot (else a new location
+        # made from there would have no edge back)
+        for j in trusted[np.argsort(dist[trusted], kind="stable")].tolist():
+            if self._clear_to(j, between(self.poses[j], robot)):
+                self._switch(j, pts)
+                return
         if not need_new and self._since_loop < p.loop_every:
             return
         self._since_loop = 0
@@ -319,12 +339,35 @@ class LocalGridMapper(Mapper):
 
     def _clear_to(self, i: int, rel: np.ndarray) -> bool:
         """Whether the straight way from location i to `rel` keeps the robot's clearance in i's grid."""
+        return self._clear_between(i, np.zeros(2), rel[:2])
+
+    def _clear_between(self, i: int, a: np.ndarray, b: np.ndarray) -> bool:
         p = self.params
         g = self.locs[i].grid
         h = g.n / 2.0
-        blocked, _ = segment_check(g.logodds, h, h, rel[0] / p.resolution + h, rel[1] / p.resolution + h,
-                                   p.robot_radius / p.resolution, p.occupied_threshold, p.free_threshold)
+        r = 1.0 / p.resolution
+        blocked, _ = segment_check(g.logodds, a[0] * r + h, a[1] * r + h, b[0] * r + h, b[1] * r + h,
+                                   p.robot_radius * r, p.occupied_threshold, p.free_threshold)
         return not blocked
+
+    def _bridge(self, i: int, rel: np.ndarray) -> np.ndarray | None:
+        """A point of location i's grid with a clear straight way both to i and to `rel` (the robot
+        went round a corner between two frames: sparse scans), the shortest such detour; or None."""
+        p = self.params
+        d = math.hypot(rel[0], rel[1])
+        step = max(2 * p.resolution, 0.1)
+        k = int(math.ceil(d / step))
+        # a lattice around the way, laid out with the robot along +x at distance d, then rotated
+        u, v = np.meshgrid(np.arange(-k, 2 * k + 1) * step, np.arange(-k, k + 1) * step, indexing="ij")
+        u, v = u.ravel(), v.ravel()
+        c, s = rel[0] / max(d, 1e-9), rel[1] / max(d, 1e-9)
+        pts = np.column_stack([c * u - s * v, s * u + c * v])
+        cost = np.hypot(pts[:, 0], pts[:, 1]) + np.hypot(pts[:, 0] - rel[0], pts[:, 1] - rel[1])
+        for q in np.argsort(cost, kind="stable")[:400]:
+            pt = pts[q]
+            if self._clear_between(i, np.zeros(2), pt) and self._clear_between(i, pt, rel[:2]):
+                return pt
+        return None
 
     def _switch(self, j: int, pts: np.ndarray) -> None:
         """Attach to location j (joined by a short chain), refining the pose on j's grid."""
@@ -347,8 +390,12 @@ class LocalGridMapper(Mapper):
         if math.hypot(rel_c[0], rel_c[1]) < p.min_spacing:
             rel_c, t_c = self.rel.copy(), t
         parent = self.cur
+        bridge = None if self._clear_to(parent, rel_c) else self._bridge(parent, rel_c)
         pose = compose(self.poses[parent], rel_c)
-        self._add_location(pose, t_c, parent, rel_c)
+        child = self._add_location(pose, t_c, parent, rel_c)
+        if bridge is not None:
+            self.bridges.append((parent, child, bridge))
+            self.stats["bridges"] += 1
         self.filter.reframe(rel_c)
 
     # --- loop closure --------------------------------------------------------------------------
@@ -414,4 +461,4 @@ class LocalGridMapper(Mapper):
         meta = {"method": self.name, "stats": dict(self.stats), "constraints": len(self.constraints),
                 "loop_closures": sum(c.loop for c in self.constraints)}
         return build_graph(self.poses, [loc.t for loc in self.locs], [loc.grid for loc in self.locs], self._field,
-                           self.constraints, self._floor_z or 0.0, self.params, meta)
+                           self.constraints, self._floor_z or 0.0, self.params, meta, self.bridges)

@@ -92,10 +92,13 @@ def _transform_attr(frm: np.ndarray, to: np.ndarray) -> dict:
 
 
 def build_graph(poses: np.ndarray, times: Sequence[float], grids: Sequence[LocalGrid], field_of: Callable[[int], np.ndarray],
-                constraints: list[Constraint], floor_z: float, p, meta: dict) -> TopoGraph:
+                constraints: list[Constraint], floor_z: float, p, meta: dict,
+                bridges: Sequence[tuple[int, int, np.ndarray]] = ()) -> TopoGraph:
     """The graph of `poses` (N, 3) with anchor `times`, their `grids`, and the pose graph's
     `constraints`; vertex positions and `anchor_pose`s are the poses, edge attributes the
-    relative transforms (x, y, yaw of the far end in the near end's frame)."""
+    relative transforms (x, y, yaw of the far end in the near end's frame). `bridges`: (parent,
+    child, xy in the parent's frame) vertices whose way to both was found clear in the parent's
+    grid when the child was made; they are joined to both, and to others by the edge test."""
     n = len(poses)
     if n == 0:
         return TopoGraph((), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2), np.int64), np.zeros(0), meta=meta)
@@ -115,15 +118,21 @@ def build_graph(poses: np.ndarray, times: Sequence[float], grids: Sequence[Local
         if segment_free(poses[a, :2], poses[b, :2], (a, b), poses, grids, radius, p):
             edges.append((a, b))
             attrs.append(_transform_attr(poses[a], poses[b]))
-    sats = satellites(poses, grids, field_of, p)
+    sats = [(i, transform(poses[i], np.asarray(xy)[None])[0]) for i, _, xy in bridges]
+    sats += satellites(poses, grids, field_of, p)
     for k, (i, xy) in enumerate(sats):
         here = np.array([xy[0], xy[1], poses[i, 2]])
         edges.append((i, n + k))
         attrs.append(_transform_attr(poses[i], here))
+        if k < len(bridges):
+            child = bridges[k][1]
+            edges.append((child, n + k))
+            attrs.append(_transform_attr(poses[child], here))
         dj = np.hypot(poses[:, 0] - xy[0], poses[:, 1] - xy[1])
         for j in np.flatnonzero(dj <= p.edge_length).tolist():
-            if j != i and chain[i, j] <= p.edge_chain * dj[j] + 2.0 and segment_free(xy, poses[j, :2], (i, j), poses,
-                                                                                     grids, strict, p):
+            if j == i or (k < len(bridges) and j == bridges[k][1]):
+                continue
+            if chain[i, j] <= p.edge_chain * dj[j] + 2.0 and segment_free(xy, poses[j, :2], (i, j), poses, grids, strict, p):
                 edges.append((j, n + k))
                 attrs.append(_transform_attr(poses[j], here))
     owners = [i for i, _ in sats]

@@ -40,12 +40,17 @@ def similarity(a: np.ndarray, b: np.ndarray) -> float:
     return float(corr.max() / math.sqrt(na * nb))
 
 
-def verify(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGrid, tgt_field: np.ndarray,
-           center: np.ndarray, gate: float, yaw_gate: float, p) -> np.ndarray | None:
-    """The robot's pose in the target grid's frame when the current grid matches it uniquely, else None.
+def measure(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGrid, tgt_field: np.ndarray,
+            center: np.ndarray, gate: float, yaw_gate: float, p) -> dict | None:
+    """The best pose of the robot in the target grid's frame, and what verification judges it by;
+    None when the current grid holds too little to match.
 
     rel: the robot's pose in the current grid's frame; center: where the map puts the robot in the
     target's frame; gate, yaw_gate: the search window (m, rad); p: the mapper's parameters.
+    Returns {pose, overlap, inliers, contradiction, back, rival, outside}: shares of the points on
+    observed cells, of those on obstacles, in space seen free; the share of the target's
+    obstacles in space the current grid saw free; the best rival pose's fit relative to the
+    best (0 when none is far enough to be a rival); whether the pose left the window.
     """
     radius = p.grid_radius * 0.8
     # what the current grid holds around the robot, in the robot's frame
@@ -72,26 +77,41 @@ def verify(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGri
     scored.sort(key=lambda s: -s[0])
     inl, seen, bad, pose = scored[0]
     n = len(src)
-    if seen < p.loop_min_overlap * n or inl < p.loop_min_inliers * seen or bad > p.loop_max_contradiction * seen:
-        return None
-    if math.hypot(pose[0] - center[0], pose[1] - center[1]) > gate + 0.2 or abs(wrap(pose[2] - center[2])) > yaw_gate + 0.05:
-        return None
+    rival = 0.0
     for inl2, seen2, _, pose2 in scored[1:]:
-        far = math.hypot(pose2[0] - pose[0], pose2[1] - pose[1]) > 0.4 or abs(wrap(pose2[2] - pose[2])) > math.radians(8)
-        # a rival: as many matching points, or a part that overlaps less but matches as well
-        rival = inl2 >= p.loop_ambiguity * inl or (
-            seen2 >= p.loop_min_overlap * n and inl2 / seen2 >= p.loop_ambiguity * inl / seen)
-        if far and rival:
-            return None
+        if math.hypot(pose2[0] - pose[0], pose2[1] - pose[1]) > 0.4 or abs(wrap(pose2[2] - pose[2])) > math.radians(8):
+            # as many matching points, or a part that overlaps less but matches as well
+            share = inl2 / max(inl, 1)
+            if seen2 >= p.loop_min_overlap * n:
+                share = max(share, (inl2 / seen2) / max(inl / max(seen, 1), 1e-9))
+            rival = max(rival, share)
     # the other way round: the target's obstacles must not fall where the current grid saw free space
     back = transform(compose(rel, inverse(pose)), tgt.obstacle_points(p.occupied_threshold, p.match_spacing))
     back = back[np.hypot(back[:, 0] - rel[0], back[:, 1] - rel[1]) < radius]
+    back_bad = 0.0
     if len(back):
         seen_b, _, bad_b = stats(cur.logodds, cur_field, back, np.zeros(3), p.resolution, 0.1, p.occupied_threshold,
                                  p.free_threshold)
-        if seen_b and bad_b > p.loop_max_contradiction * seen_b:
-            return None
+        back_bad = bad_b / seen_b if seen_b else 0.0
     pose = pose.copy()
     pose[2] = wrap(pose[2])
-    return pose
+    outside = bool(math.hypot(pose[0] - center[0], pose[1] - center[1]) > gate + 0.2
+                   or abs(wrap(pose[2] - center[2])) > yaw_gate + 0.05)
+    return {"pose": pose, "overlap": seen / n, "inliers": inl / max(seen, 1), "contradiction": bad / max(seen, 1),
+            "back": back_bad, "rival": rival, "outside": outside}
 
+
+def accepted(m: dict | None, p) -> bool:
+    """Whether a measured match passes verification (see `measure`). The other way round is
+    allowed twice the contradiction: furniture seen from another place often looks different (a
+    table's legs from afar, its top from near)."""
+    return bool(m is not None and not m["outside"] and m["overlap"] >= p.loop_min_overlap
+                and m["inliers"] >= p.loop_min_inliers and m["contradiction"] <= p.loop_max_contradiction
+                and m["back"] <= 2 * p.loop_max_contradiction and m["rival"] < p.loop_ambiguity)
+
+
+def verify(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGrid, tgt_field: np.ndarray,
+           center: np.ndarray, gate: float, yaw_gate: float, p) -> np.ndarray | None:
+    """The robot's pose in the target grid's frame when the current grid matches it uniquely, else None."""
+    m = measure(cur, cur_field, rel, tgt, tgt_field, center, gate, yaw_gate, p)
+    return m["pose"] if accepted(m, p) else None

@@ -1,12 +1,16 @@
 """The `localgrid` mapper's pose filter: the robot's pose in the current location's frame, and the
-odometry's biases, estimated by an extended Kalman filter.
+odometry's biases, estimated by extended Kalman filters.
 
-Odometry is good from one frame to the next but biased over seconds (a held error on the speed
-and the turn rate, as SPEC §5 models it); scan matching is unbiased but jitters from frame to
-frame. Estimating the biases lets the filter follow the odometry's short-term motion, so matching
-jitter does not accumulate when the odometry is exact (ground-truth poses), while a biased
-odometry is corrected by the matches. State: (x, y, yaw, b_v, b_w): pose in metres and radians,
-bias of the forward speed (m/s) and of the turn rate (rad/s).
+Odometry is good from one frame to the next but may be biased over seconds (a held error on the
+speed and the turn rate, as SPEC §5 models it); scan matching is unbiased on average but jitters
+from frame to frame, and a sparse or one-sided scan pulls it the same way for many frames. One
+filter (`PoseFilter`) estimates the biases, so that a biased odometry is corrected by the matches.
+But a filter that learns biases from the matches also learns the matches' own errors, and on
+exact odometry (ground-truth poses) that is pure drift. So `ModeFilter` runs a second filter
+that trusts the odometry (no biases, a fraction of its noise) beside it and weighs the two by how
+well each predicted the matches (an interacting multiple model filter). State of each:
+(x, y, yaw, b_v, b_w): pose in metres and radians, bias of the forward speed (m/s) and of the
+turn rate (rad/s).
 """
 
 from __future__ import annotations
@@ -22,9 +26,11 @@ class PoseFilter:
     """pose: (3,) robot in the current location's frame; bias: (2,); cov: (5, 5)."""
 
     def __init__(self, *, motion_noise: float, turn_noise: float, bias_walk_v: float, bias_walk_w: float,
-                 bias_v0: float = 0.01, bias_w0: float = 0.02) -> None:
+                 bias_v0: float = 0.01, bias_w0: float = 0.02, floor_xy: float = 1e-3,
+                 floor_yaw: float = 5e-4) -> None:
         self.motion_noise, self.turn_noise = motion_noise, turn_noise
         self.bias_walk_v, self.bias_walk_w = bias_walk_v, bias_walk_w
+        self.floor_xy, self.floor_yaw = floor_xy, floor_yaw
         self.pose = np.zeros(3)
         self.bias = np.zeros(2)
         self.cov = np.diag([0.0, 0.0, 0.0, bias_v0 ** 2, bias_w0 ** 2])
@@ -43,8 +49,8 @@ class PoseFilter:
         f[2, 4] = -dt
         self.pose = compose(self.pose, np.array([fwd, lat, turn]))
         step = math.hypot(motion[0], motion[1])
-        sxy = 1e-3 + self.motion_noise * step
-        syaw = 5e-4 + self.turn_noise * (abs(motion[2]) + step)
+        sxy = self.floor_xy + self.motion_noise * step
+        syaw = self.floor_yaw + self.turn_noise * (abs(motion[2]) + step)
         rot = np.array([[c, -s], [s, c]])
         q = np.zeros((5, 5))
         q[:2, :2] = rot @ np.diag([sxy ** 2, sxy ** 2]) @ rot.T
@@ -53,13 +59,12 @@ class PoseFilter:
         q[4, 4] = self.bias_walk_w ** 2 * dt
         self.cov = f @ self.cov @ f.T + q
 
-    def correct(self, z: np.ndarray, sigma_xy: float, sigma_yaw: float, gate: float = 5.0) -> bool:
-        """Fuse a matched pose `z`; refused (False) when it lies beyond `gate` standard deviations."""
+    def correct(self, z: np.ndarray, cov: np.ndarray, gate: float = 5.0) -> bool:
+        """Fuse a matched pose `z` with covariance `cov` (3, 3); refused (False) when it lies beyond
+        `gate` standard deviations."""
         h = np.zeros((3, 5))
         h[:, :3] = np.eye(3)
-        y = np.asarray(z, np.float64) - self.pose
-        y[2] = wrap(y[2])
-        s = self.cov[:3, :3] + np.diag([sigma_xy ** 2, sigma_xy ** 2, sigma_yaw ** 2])
+        y, s = self.innovation(z, cov)
         si = np.linalg.inv(s)
         if float(y @ si @ y) > gate * gate:
             return False
@@ -71,6 +76,12 @@ class PoseFilter:
         self.cov = (np.eye(5) - k @ h) @ self.cov
         self.cov = 0.5 * (self.cov + self.cov.T)
         return True
+
+    def innovation(self, z: np.ndarray, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The match's difference from the predicted pose (3,), and its covariance (3, 3)."""
+        y = np.asarray(z, np.float64) - self.pose
+        y[2] = wrap(y[2])
+        return y, self.cov[:3, :3] + cov
 
     def reframe(self, frame: np.ndarray) -> None:
         """Express the pose in another location's frame, whose pose in the current frame is `frame`."""
@@ -86,3 +97,77 @@ class PoseFilter:
         self.cov[:3, :] = 0.0
         self.cov[:, :3] = 0.0
         self.cov[:3, :3] = np.diag([sigma_xy ** 2, sigma_xy ** 2, sigma_yaw ** 2])
+
+
+class ModeFilter:
+    """Two pose filters in one (an interacting multiple model filter): `biased` lets the odometry
+    carry drifting biases, `steady` holds it nearly exact. Each frame the two are mixed by their
+    mode probabilities (`stay`: the chance that the odometry stays in its mode from one frame to
+    the next), and each match re-weighs them by how well each predicted it. The pose is their
+    weighted mean. Same interface as `PoseFilter`.
+    """
+
+    def __init__(self, biased: PoseFilter, steady: PoseFilter, stay: float) -> None:
+        self.models = [biased, steady]
+        self.mu = np.array([0.5, 0.5])
+        self.trans = np.array([[stay, 1 - stay], [1 - stay, stay]])
+        self.pose = biased.pose.copy()
+
+    def _combine(self) -> None:
+        ref = self.models[0].pose
+        d = np.array([m.pose - ref for m in self.models])
+        d[:, 2] = [wrap(a) for a in d[:, 2]]
+        self.pose = ref + self.mu @ d
+        self.pose[2] = wrap(self.pose[2])
+
+    def _mix(self) -> None:
+        c = self.trans.T @ self.mu                                   # predicted mode probabilities
+        w = self.trans * self.mu[:, None] / np.maximum(c[None, :], 1e-300)   # w[i, j]: share of i in j
+        states = [np.concatenate([m.pose, m.bias]) for m in self.models]
+        covs = [m.cov.copy() for m in self.models]
+        for j, m in enumerate(self.models):
+            dx = [x - states[j] for x in states]
+            for v in dx:
+                v[2] = wrap(v[2])
+            mean = sum(w[i, j] * dx[i] for i in range(len(dx)))
+            cov = sum(w[i, j] * (covs[i] + np.outer(dx[i] - mean, dx[i] - mean)) for i in range(len(dx)))
+            x = states[j] + mean
+            m.pose, m.bias, m.cov = x[:3].copy(), x[3:].copy(), 0.5 * (cov + cov.T)
+            m.pose[2] = wrap(m.pose[2])
+        self.mu = c
+
+    def predict(self, motion: np.ndarray, dt: float) -> None:
+        self._mix()
+        for m in self.models:
+            m.predict(motion, dt)
+        self._combine()
+
+    def correct(self, z: np.ndarray, cov: np.ndarray, gate: float = 5.0) -> bool:
+        """Fuse a matched pose in each mode that does not refuse it; False when both refuse it."""
+        like = np.zeros(len(self.models))
+        used = False
+        for k, m in enumerate(self.models):
+            y, s = m.innovation(z, cov)
+            d2 = float(y @ np.linalg.solve(s, y))
+            like[k] = math.exp(-0.5 * min(d2, 700.0)) / math.sqrt(max(float(np.linalg.det(s)), 1e-300))
+            if d2 <= gate * gate:
+                used = m.correct(z, cov, gate) or used
+        if not used:
+            return False
+        post = self.mu * like
+        if post.sum() > 0:
+            # neither mode is ever ruled out for good: the odometry may change
+            self.mu = np.maximum(post / post.sum(), 1e-6)
+            self.mu /= self.mu.sum()
+        self._combine()
+        return True
+
+    def reframe(self, frame: np.ndarray) -> None:
+        for m in self.models:
+            m.reframe(frame)
+        self._combine()
+
+    def reset(self, pose: np.ndarray, sigma_xy: float, sigma_yaw: float) -> None:
+        for m in self.models:
+            m.reset(pose, sigma_xy, sigma_yaw)
+        self._combine()
