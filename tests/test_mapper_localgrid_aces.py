@@ -1,5 +1,6 @@
-"""`localgrid` on the real ACES3 log (Intel/ACES CARMEN log) with the paper's odometry noise added:
-one connected graph whose edges keep off the walls. Skips without ../shared/data."""
+"""`localgrid` on the real ACES3 log (Intel/ACES CARMEN log) with the paper's odometry noise added,
+and with its exact poses: one connected graph whose edges keep off the walls. Skips without
+../shared/data."""
 
 from __future__ import annotations
 
@@ -24,9 +25,14 @@ def aces(tmp_path_factory):
     return open_episode(carmen_episode(ACES, tmp_path_factory.mktemp("aces") / "aces.episode", noise="paper", seed=0))
 
 
-def test_aces_connected_and_safe(aces):
-    graph = run_mapper(aces, "localgrid")
-    result = evaluate(graph, aces.gt_map, aces.gt_trajectory(), aces.odom_trajectory(), EvalConfig(nav_pairs=200))
+@pytest.mark.parametrize("poses", ["odom", "gt"])
+def test_aces_connected_and_safe(aces, poses):
+    graph = run_mapper(aces, "localgrid", poses=poses)
+    est = aces.odom_trajectory() if poses == "odom" else aces.gt_trajectory()
+    result = evaluate(graph, aces.gt_map, aces.gt_trajectory(), est, EvalConfig(nav_pairs=200))
     v = result.values
     assert v["components"] == 1
     assert v["p_obstacle"] <= 0.05
+    if poses == "gt":
+        # exact poses: the tracker follows them, and loops close
+        assert graph.meta["stats"]["loops"] >= 1 and v["success"] >= 0.9
