@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+from typing import IO
 
 from .errors import TopoevalError
 
@@ -27,17 +28,24 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def read_bytes(path: str | os.PathLike, what: str = "file") -> bytes:
-    """Read a file, turning OS errors into one-line `TopoevalError`s that name the file."""
+def open_input(path: str | os.PathLike, what: str = "file", mode: str = "rb", **kwargs) -> IO:
+    """`open(path, mode, **kwargs)`, turning OS errors into one-line `TopoevalError`s that name the
+    file and what it should have been."""
     path = Path(path)
     try:
-        return path.read_bytes()
+        return open(path, mode, **kwargs)
     except FileNotFoundError:
         raise TopoevalError(f"{path}: {what} not found") from None
     except IsADirectoryError:
         raise TopoevalError(f"{path}: is a directory, expected a {what}") from None
     except OSError as err:
         raise TopoevalError(f"{path}: cannot read {what}: {err.strerror}") from None
+
+
+def read_bytes(path: str | os.PathLike, what: str = "file") -> bytes:
+    """Read a file, with one-line errors (see `open_input`)."""
+    with open_input(path, what) as fh:
+        return fh.read()
 
 
 def read_text(path: str | os.PathLike, what: str = "file") -> str:

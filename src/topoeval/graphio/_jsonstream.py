@@ -13,7 +13,8 @@ import re
 from pathlib import Path
 from typing import Any, Callable, TextIO
 
-from ..errors import FormatError, TopoevalError
+from .._io import open_input
+from ..errors import FormatError
 
 _CHUNK = 1 << 20
 _NOT_BLANK = re.compile(r"[^ \t\n\r]")
@@ -149,14 +150,7 @@ class _Cursor:
 
 
 def _open(path: Path) -> TextIO:
-    try:
-        return open(path, encoding="utf-8", errors="strict", newline="")
-    except FileNotFoundError:
-        raise TopoevalError(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise TopoevalError(f"{path}: is a directory, expected a JSON file") from None
-    except OSError as err:
-        raise TopoevalError(f"{path}: cannot read: {err.strerror}") from None
+    return open_input(path, "JSON file", "r", encoding="utf-8", errors="strict", newline="")
 
 
 def _items(cur: _Cursor, key: str, handle: Callable[[Any], None]) -> None:

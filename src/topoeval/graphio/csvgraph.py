@@ -17,7 +17,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from .._io import atomic_write_text
+from .._io import atomic_write_text, open_input
 from ..errors import FormatError, TopoevalError
 from ..graph import TopoGraph
 from . import GraphFormat, register
@@ -47,13 +47,7 @@ def edges_path(nodes: str | os.PathLike) -> Path:
 
 def _rows(path: Path, what: str) -> Iterator[tuple[int, list[str]]]:
     """(line number, stripped cells) of each non-blank row."""
-    try:
-        fh = open(path, encoding="utf-8-sig", newline="")
-    except FileNotFoundError:
-        raise TopoevalError(f"{path}: {what} not found") from None
-    except OSError as err:
-        raise TopoevalError(f"{path}: cannot read {what}: {err.strerror}") from None
-    with fh:
+    with open_input(path, what, "r", encoding="utf-8-sig", newline="") as fh:
         reader = csv.reader(fh)
         try:
             for row in reader:

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+from .._io import open_input
 from ..errors import FormatError, TopoevalError
 from ..trajectory import Trajectory
 
@@ -39,16 +40,8 @@ _INFO: dict[str, ReaderInfo] = {}
 
 def read_head(path: str | os.PathLike, size: int, what: str = "file") -> bytes:
     """The first `size` bytes of a file (never the whole of a large one), with one-line errors."""
-    path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            return fh.read(size)
-    except FileNotFoundError:
-        raise TopoevalError(f"{path}: {what} not found") from None
-    except IsADirectoryError:
-        raise TopoevalError(f"{path}: is a directory, expected a {what}") from None
-    except OSError as err:
-        raise TopoevalError(f"{path}: cannot read {what}: {err.strerror}") from None
+    with open_input(path, what) as fh:
+        return fh.read(size)
 
 
 def declare(info: ReaderInfo) -> ReaderInfo:

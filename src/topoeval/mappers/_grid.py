@@ -10,44 +10,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
-from .._raster import walk, walk_buffers
-
-
-@numba.njit(cache=True, nogil=True)
-def _integrate(logodds, stamp, mark, frame_id, t, x0, y0, ends, hit, l_hit, l_miss, l_min, l_max,
-               foot_r, foot_c, foot_rad):  # pragma: no cover - compiled
-    h, w = logodds.shape
-    # returns first, so that rays of the same frame do not clear them
-    for k in range(ends.shape[0]):
-        if hit[k]:
-            c, r = int(math.floor(ends[k, 0])), int(math.floor(ends[k, 1]))
-            if 0 <= r < h and 0 <= c < w and mark[r, c] != frame_id:
-                mark[r, c] = frame_id
-                logodds[r, c] = min(logodds[r, c] + l_hit, l_max)
-                stamp[r, c] = t
-    # the robot's own footprint is free
-    rad = int(math.ceil(foot_rad))
-    for dr in range(-rad, rad + 1):
-        for dc in range(-rad, rad + 1):
-            if dr * dr + dc * dc <= foot_rad * foot_rad:
-                r, c = foot_r + dr, foot_c + dc
-                if 0 <= r < h and 0 <= c < w and mark[r, c] != frame_id:
-                    mark[r, c] = frame_id
-                    logodds[r, c] = max(logodds[r, c] + l_miss, l_min)
-                    stamp[r, c] = t
-    # the cells each ray crosses, its end cell too when it is not a return
-    cols, rows = walk_buffers(x0, y0, ends)
-    for k in range(ends.shape[0]):
-        n = walk(x0, y0, ends[k, 0], ends[k, 1], cols, rows)
-        for i in range(n - 1 if hit[k] else n):
-            cx, cy = cols[i], rows[i]
-            if 0 <= cx < w and 0 <= cy < h and mark[cy, cx] != frame_id:
-                mark[cy, cx] = frame_id
-                logodds[cy, cx] = max(logodds[cy, cx] + l_miss, l_min)
-                stamp[cy, cx] = t
+from .._raster import integrate_rays
 
 
 class GrowingGrid:
@@ -119,10 +84,10 @@ class GrowingGrid:
         ends = self.cells_of(ends_xy)
         start = self.cells_of(o)[0]
         self.frames += 1
-        fr, fc = int(math.floor(start[1])), int(math.floor(start[0]))
-        _integrate(self.logodds, self.stamp, self.mark, np.int32(self.frames), float(t), float(start[0]), float(start[1]),
-                   np.ascontiguousarray(ends), np.ascontiguousarray(hit, dtype=np.bool_), self.l_hit, self.l_miss,
-                   self.l_min, self.l_max, fr, fc, footprint_radius / self.resolution)
+        hit = np.ascontiguousarray(hit, dtype=np.bool_)
+        integrate_rays(self.logodds, self.mark, np.int32(self.frames), float(start[0]), float(start[1]),
+                       np.ascontiguousarray(ends), hit, np.ones(len(hit), np.bool_), self.l_hit, self.l_miss,
+                       self.l_min, self.l_max, footprint_radius / self.resolution, self.stamp, float(t))
         loc = wcell - self.offset
         r0, c0 = loc.min(axis=0) - pad
         r1, c1 = loc.max(axis=0) + pad

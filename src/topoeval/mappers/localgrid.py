@@ -45,7 +45,8 @@ import numpy as np
 from ..graph import TopoGraph
 from .base import Mapper, MapperFrame, check, param
 from .localgrid_graph import build_graph
-from .localgrid_grid import LocalGrid, integrate_rays, segment_check, thin
+from .._raster import integrate_rays
+from .localgrid_grid import LocalGrid, segment_check, thin
 from .localgrid_loops import descriptor, similarity, verify
 from .localgrid_match import distance_field, refine
 from .localgrid_posegraph import Constraint, between, chain_lengths, compose, inverse, optimize, transform, wrap
@@ -128,6 +129,7 @@ class _Location:
         self.desc_version = -1
 
 
+_NO_STAMP = np.zeros((0, 0))  # local grids keep no update times
 _AZIMUTH_BINS = 1024      # of the virtual scan a depth frame is turned into (0.35 degrees each)
 _NO_PRIOR = np.zeros(3)   # Gauss-Newton without a pull towards its start
 
@@ -273,7 +275,7 @@ class LocalGridMapper(Mapper):
         self._frame_id += 1
         integrate_rays(grid.logodds, self._mark, np.int32(self._frame_id), float(o[0]), float(o[1]),
                        np.ascontiguousarray(cells), is_hit, is_ray, 0.85, -0.4, -2.0, 3.5,
-                       p.robot_radius / p.resolution)
+                       p.robot_radius / p.resolution, _NO_STAMP, 0.0)
         grid.version += 1
 
     # --- locations -----------------------------------------------------------------------------

@@ -2,9 +2,9 @@
 
 A grid is n x n cells of `resolution` metres centred on its location: the point (x, y) of the
 location's frame (x forward) lies at continuous cell coordinates (col, row) = (x, y) / resolution
-+ n / 2. Cells hold log-odds (positive: occupied). The kernels integrate rays, carry a grid over
-into a nearby location's frame, find obstacle cells, test whether a straight segment keeps a
-robot's clearance, and compute a polar place descriptor.
++ n / 2. Cells hold log-odds (positive: occupied); rays go in with `_raster.integrate_rays`. The
+kernels carry a grid over into a nearby location's frame, find obstacle cells, test whether a
+straight segment keeps a robot's clearance, and compute a polar place descriptor.
 """
 
 from __future__ import annotations
@@ -14,41 +14,6 @@ import math
 import numba
 import numpy as np
 
-from .._raster import walk, walk_buffers
-
-
-@numba.njit(cache=True, nogil=True)
-def integrate_rays(logodds, mark, frame_id, x0, y0, ends, hit, ray, l_hit, l_miss, l_min, l_max,
-                   foot_rad):  # pragma: no cover - compiled
-    """Points `ends` (K, 2) in cell coordinates: `hit` marks returns, `ray` those whose ray from
-    (x0, y0) is free (up to a return's cell, through a free end's cell). Each cell is updated once
-    per frame (`mark` holds the frame id of its last update); the footprint disc is free."""
-    h, w = logodds.shape
-    for k in range(ends.shape[0]):
-        if hit[k]:
-            c, r = int(math.floor(ends[k, 0])), int(math.floor(ends[k, 1]))
-            if 0 <= r < h and 0 <= c < w and mark[r, c] != frame_id:
-                mark[r, c] = frame_id
-                logodds[r, c] = min(logodds[r, c] + l_hit, l_max)
-    fr, fc = int(math.floor(y0)), int(math.floor(x0))
-    rad = int(math.ceil(foot_rad))
-    for dr in range(-rad, rad + 1):
-        for dc in range(-rad, rad + 1):
-            if dr * dr + dc * dc <= foot_rad * foot_rad:
-                r, c = fr + dr, fc + dc
-                if 0 <= r < h and 0 <= c < w and mark[r, c] != frame_id:
-                    mark[r, c] = frame_id
-                    logodds[r, c] = max(logodds[r, c] + l_miss, l_min)
-    cols, rows = walk_buffers(x0, y0, ends)
-    for k in range(ends.shape[0]):
-        if not ray[k]:
-            continue
-        n = walk(x0, y0, ends[k, 0], ends[k, 1], cols, rows)
-        for i in range(n - 1 if hit[k] else n):
-            cx, cy = cols[i], rows[i]
-            if 0 <= cx < w and 0 <= cy < h and mark[cy, cx] != frame_id:
-                mark[cy, cx] = frame_id
-                logodds[cy, cx] = max(logodds[cy, cx] + l_miss, l_min)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from .._io import atomic_write_bytes
+from .._io import atomic_write_bytes, open_input
 from ..errors import FormatError, InputError, TopoevalError
 from ..sim.odometry import NoiseModel
 from ..sim.poses import planar_to_pose7
@@ -95,15 +95,8 @@ class CarmenLog:
 
 
 def _lines(path: Path) -> Iterator[str]:
-    try:
-        with open(path, "rb") as fh:
-            gz = fh.read(2) == b"\x1f\x8b"
-    except FileNotFoundError:
-        raise TopoevalError(f"{path}: CARMEN log not found") from None
-    except IsADirectoryError:
-        raise TopoevalError(f"{path}: is a directory, expected a CARMEN log") from None
-    except OSError as err:
-        raise TopoevalError(f"{path}: cannot read CARMEN log: {err.strerror}") from None
+    with open_input(path, "CARMEN log") as fh:
+        gz = fh.read(2) == b"\x1f\x8b"
     raw = gzip.open(path, "rb") if gz else open(path, "rb")
     try:
         with io.TextIOWrapper(raw, encoding="utf-8", errors="strict") as text:
