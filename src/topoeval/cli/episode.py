@@ -61,6 +61,10 @@ def register(app: typer.Typer) -> None:
             ("noise", f"{meta.get('noise', {}).get('name')} {json.dumps(meta.get('noise', {}).get('options', {}))}"),
             ("seed", str(meta.get("seed"))),
         ]
+        if isinstance(meta.get("clock"), dict):
+            from ..recorded.carmen_clock import describe_clock
+
+            rows.insert(4, ("clock", describe_clock(meta["clock"])))
         if ep.header.get("map"):
             mp = ep.header["map"]
             rows.append(("map", f"{mp['shape'][1]}x{mp['shape'][0]} cells at {mp['resolution']:g} m, origin {mp['origin']}"))
@@ -106,15 +110,29 @@ def register(app: typer.Typer) -> None:
         max_range: Optional[float] = typer.Option(None, "--max-range", help="Readings at or above this are no return (default: from the log)."),
         fov: Optional[float] = typer.Option(None, "--fov", help="Scan field of view in degrees (default: from the log, else 180)."),
         laser_height: float = typer.Option(0.3, "--laser-height", help="Height of the scan plane above the floor (m)."),
+        clock: str = typer.Option("auto", "--clock", help="Scan times: auto (the log's clock if it orders the scans, else message order), log, messages or scan-rate."),
+        message_period: float = typer.Option(0.15, "--message-period", help="Re-timing from message order: seconds per FLASER or ODOM line."),
+        scan_rate: Optional[float] = typer.Option(None, "--scan-rate", help="Re-time the scans evenly at this rate (Hz) when the log's clock cannot order them."),
+        allow_drop: bool = typer.Option(False, "--allow-drop", help="With --clock log: keep going when more than 1%% of the scans have a time that does not increase."),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
     ) -> None:
         """Make an episode from a CARMEN log: laser poses as ground truth, simulated odometry noise."""
+        import warnings
+
         from ..recorded.carmen import carmen_episode
         from ._common import out
 
-        path = _run_with_progress(f"read {log.name}", quiet, carmen_episode, path=log, out=out_path, noise=noise,
-                                  noise_options=NOISE.parse_options(noise, noise_option), seed=seed, odometry=odometry,
-                                  map_resolution=resolution, max_range=max_range, fov_deg=fov, laser_height=laser_height)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                path = _run_with_progress(f"read {log.name}", quiet, carmen_episode, path=log, out=out_path, noise=noise,
+                                          noise_options=NOISE.parse_options(noise, noise_option), seed=seed,
+                                          odometry=odometry, map_resolution=resolution, max_range=max_range, fov_deg=fov,
+                                          laser_height=laser_height, clock=clock, message_period=message_period,
+                                          scan_rate=scan_rate, allow_drop=allow_drop)
+            finally:
+                for w in caught:
+                    typer.echo(f"warning: {w.message}", err=True)
         out.print(_summary(path))
 
     @group.command("from-bag")

@@ -11,7 +11,9 @@ otherwise) spread evenly from -fov/2 to +fov/2; readings at or above the maximum
 robot_front_laser_max, else the largest reading of the log) are "no return". In "corrected" logs
 the FLASER pose is the SLAM-corrected laser pose: it serves as ground truth, and the ground-truth
 map is built from the scans at those poses. Other message types (NEFF, SYNC, ...) are skipped and
-counted; ODOM lines with a zero timestamp (markers some corrected logs carry) are skipped.
+counted; ODOM lines that are markers (corrected logs follow each scan with one repeating its
+corrected pose, at time 0 or a garbage time) are skipped. Times: the log's own clock when it
+orders the scans, else re-timed from message order (`carmen_clock`).
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from ..sim.poses import planar_to_pose7
 from ..sim.sensors import scan_angles, scan_spec
 from ..trajectory import Trajectory
 from ._common import Progress, odometry_poses, resolve_noise, trajectory_stats, write_episode
+from .carmen_clock import MESSAGE_PERIOD, resolve_clock
 from .gridmap import map_from_scans
 
 _MESSAGE = re.compile(r"[A-Z][A-Z0-9_]*")
@@ -52,7 +55,8 @@ class CarmenLog:
     odom_poses: (N, 3) the odometry fields of the FLASER lines.
     odom_timestamps, odom: (M,) seconds and (M, 3) poses of the ODOM lines.
     params: PARAM name -> value; skipped: message type -> count of lines not read;
-    dropped: FLASER lines dropped because their timestamp did not increase.
+    dropped: FLASER lines dropped because their timestamp did not increase; clock: how the times
+    were made (`carmen_clock`).
     """
 
     path: str
@@ -65,6 +69,7 @@ class CarmenLog:
     params: dict[str, str] = field(default_factory=dict)
     skipped: dict[str, int] = field(default_factory=dict)
     dropped: int = 0
+    clock: dict[str, Any] = field(default_factory=lambda: {"method": "log"})
 
     def __len__(self) -> int:
         return len(self.timestamps)
@@ -107,18 +112,28 @@ def _lines(path: Path) -> Iterator[str]:
         raise FormatError(f"{path}: not a CARMEN text log (not UTF-8 text)") from None
 
 
-def read_carmen(path: str | os.PathLike) -> CarmenLog:
-    """Read the FLASER, ODOM and PARAM lines of a CARMEN log (gzip detected from its content)."""
+def read_carmen(path: str | os.PathLike, *, clock: str = "auto", message_period: float = MESSAGE_PERIOD,
+                scan_rate: float | None = None, allow_drop: bool = False) -> CarmenLog:
+    """Read the FLASER, ODOM and PARAM lines of a CARMEN log (gzip detected from its content).
+
+    clock, message_period, scan_rate, allow_drop: how the scans get their times (see
+    `carmen_clock.resolve_clock`): by default the log's clock when it orders the scans, else
+    message order, with a `ClockWarning`.
+    """
     path = Path(path)
     times: list[float] = []
     ranges: list[list[float]] = []
     poses: list[list[float]] = []
+    scan_order: list[int] = []
     odom_t: list[float] = []
     odom: list[list[float]] = []
+    odom_order: list[int] = []
+    marker: list[bool] = []
     params: dict[str, str] = {}
     skipped: Counter[str] = Counter()
-    dropped = 0
     beams = None
+    order = 0  # place among the FLASER and ODOM lines that are not markers
+    after_scan = False
     for lineno, line in enumerate(_lines(path), 1):
         tok = line.split()
         if not tok or tok[0].startswith("#"):
@@ -133,20 +148,27 @@ def read_carmen(path: str | os.PathLike) -> CarmenLog:
                     beams = n
                 elif n != beams:
                     raise FormatError(f"{path}:{lineno}: FLASER has {n} readings, earlier lines {beams}")
-                t = float(tok[8 + n])
-                if times and t <= times[-1]:
-                    dropped += 1
-                    continue
                 ranges.append([float(v) for v in tok[2:2 + n]])
                 poses.append([float(v) for v in tok[2 + n:8 + n]])
-                times.append(t)
+                times.append(float(tok[8 + n]))
+                scan_order.append(order)
+                order += 1
+                after_scan = True
             elif kind == "ODOM":
                 if len(tok) < 8:
                     raise FormatError(f"{path}:{lineno}: ODOM needs 8 fields, has {len(tok)}")
                 t = float(tok[7])
-                if t > 0 and (not odom_t or t > odom_t[-1]):
-                    odom.append([float(v) for v in tok[1:4]])
-                    odom_t.append(t)
+                pose = [float(v) for v in tok[1:4]]
+                # corrected logs follow each scan with an ODOM line repeating its corrected pose
+                # (time 0, or garbage): a marker, not odometry
+                is_marker = after_scan and np.allclose(pose, poses[-1][:3], rtol=0, atol=1e-9)
+                after_scan = False
+                odom.append(pose)
+                odom_t.append(t)
+                marker.append(is_marker)
+                odom_order.append(order)
+                if not is_marker:
+                    order += 1
             elif kind == "PARAM":
                 if len(tok) >= 3:
                     params[tok[1]] = tok[2]
@@ -163,9 +185,14 @@ def read_carmen(path: str | os.PathLike) -> CarmenLog:
     p = np.array(poses, dtype=np.float64)
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(p)) and np.all(np.isfinite(times))):
         raise FormatError(f"{path}: CARMEN log has NaN or infinite values")
+    o = np.array(odom, dtype=np.float64).reshape(-1, 3)
+    c = resolve_clock(str(path), np.array(times), np.array(scan_order), p[:, 3:6], np.array(odom_t),
+                      np.array(odom_order, dtype=np.int64), np.array(marker, dtype=bool), clock=clock,
+                      message_period=message_period, scan_rate=scan_rate, allow_drop=allow_drop)
+    k = c.scan_keep
     return CarmenLog(
-        str(path), np.array(times), r, p[:, :3], p[:, 3:6], np.array(odom_t), np.array(odom, dtype=np.float64).reshape(-1, 3),
-        params, dict(skipped), dropped,
+        str(path), c.scan_times, r[k], p[k, :3], p[k, 3:6], c.odom_times, o[c.odom_keep],
+        params, dict(skipped), int(len(k) - k.sum()), c.info,
     )
 
 
@@ -210,6 +237,10 @@ def carmen_episode(
     occupied_ratio: float = 0.25,
     chunk_size: int = 64,
     progress: Progress | None = None,
+    clock: str = "auto",
+    message_period: float = MESSAGE_PERIOD,
+    scan_rate: float | None = None,
+    allow_drop: bool = False,
 ) -> Path:
     """Turn a CARMEN log into an episode at `out`; returns the path.
 
@@ -217,9 +248,10 @@ def carmen_episode(
     odometry fields, "odom": the ODOM lines interpolated at scan times, "gt": the ground truth)
     with `noise` added (seeded), chained from the ground-truth start. Points: the returns in the
     laser frame at `laser_height` above the floor (logs carry no height). The ground-truth map
-    is ray-cast from the scans at the ground-truth poses (see `gridmap`).
+    is ray-cast from the scans at the ground-truth poses (see `gridmap`). clock, message_period,
+    scan_rate, allow_drop: how the scans get their times (`read_carmen`); meta "clock" says how.
     """
-    log = read_carmen(path)
+    log = read_carmen(path, clock=clock, message_period=message_period, scan_rate=scan_rate, allow_drop=allow_drop)
     noise_name, model = resolve_noise(noise, noise_options)
     rmax = float(max_range) if max_range is not None else log.max_range()
     fov = math.radians(fov_deg) if fov_deg is not None else log.fov()
@@ -264,6 +296,7 @@ def carmen_episode(
         "sensor": {"name": "carmen-flaser", "kind": "lidar2d", "rays": log.beams, "max_range": rmax,
                    "height": laser_height, "scan": scan_spec(angles, 0.0, rmax)},
         "noise": {"name": noise_name, **model.describe()},
+        "clock": log.clock,
         "odometry": odometry,
         "seed": int(seed),
         "trajectory": {"source": "FLASER laser poses", **trajectory_stats(t, gt7)},
