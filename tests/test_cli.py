@@ -63,7 +63,7 @@ def test_plot(example, tmp_path):
 @pytest.mark.parametrize("args, message", [
     (["--map", "missing.yaml"], "missing.yaml: map file not found"),
     (["--graph", "missing.json"], "missing.json: graph file not found"),
-    (["--set", "nav_pairs=-3"], "nav_pairs must be a non-negative integer"),
+    (["--set", "nav_pairs=-3"], "nav_pairs must be in [0, 1000000], got -3"),
     (["--set", "bogus=1"], "unknown key 'bogus'"),
 ])
 def test_user_errors_are_one_line(example, tmp_path, capsys, args, message):

@@ -10,17 +10,63 @@ from typing import IO
 from .errors import TopoevalError
 
 
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write `data` to `path` through a temporary file and a rename, so no half file is ever left."""
+def umask() -> int:
+    """The process's file mode creation mask (read without changing it where the OS allows)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def temp_file(path: str | os.PathLike, suffix: str = ".tmp") -> Path:
+    """A new empty temporary file beside `path`, with the mode a plain `open(path, "w")` would give.
+
+    `tempfile.mkstemp` makes files 0600; results are meant to be shared, so they honour the umask.
+    Its name starts with ".<name>." and ends with `suffix`, which `remove_stale_temp` looks for.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    os.close(fd)
+    os.chmod(tmp, 0o666 & ~umask())
+    return Path(tmp)
+
+
+def remove_stale_temp(path: str | os.PathLike, suffix: str = ".tmp") -> int:
+    """Delete temporary files that an interrupted write of `path` left behind; returns how many."""
+    path = Path(path)
+    n = 0
+    for tmp in path.parent.glob(f".{path.name}.*{suffix}"):
+        tmp.unlink(missing_ok=True)
+        n += 1
+    return n
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write `data` to `path` through a temporary file and a rename, so no half file is ever left.
+
+    OS errors (a read-only folder, a full disk) become one-line `TopoevalError`s naming the file.
+    """
+    path = Path(path)
     try:
-        with os.fdopen(fd, "wb") as fh:
+        tmp = temp_file(path)
+    except OSError as err:
+        raise TopoevalError(f"{path}: cannot write: {err.strerror or err}") from None
+    try:
+        with open(tmp, "wb") as fh:
             fh.write(data)
         os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise TopoevalError(f"{path}: cannot write: {err.strerror or err}") from None
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 
@@ -54,3 +100,35 @@ def read_text(path: str | os.PathLike, what: str = "file") -> str:
         return data.decode("utf-8")
     except UnicodeDecodeError:
         raise TopoevalError(f"{path}: {what} is not UTF-8 text") from None
+
+
+def check_output_file(path: str | os.PathLike, what: str = "output file") -> Path:
+    """Fail early, before any work, when `path` cannot be written as a file: it is a folder, its
+    parent is a file, or the folder is not writable. Creates missing parent folders."""
+    path = Path(path)
+    if path.is_dir():
+        raise TopoevalError(f"{path}: is a directory, expected a path for the {what}")
+    check_output_dir(path.parent, f"folder of the {what}")
+    return path
+
+
+def check_output_dir(path: str | os.PathLike, what: str = "output folder") -> Path:
+    """Fail early when `path` cannot serve as a writable folder (creating it if missing)."""
+    path = Path(path)
+    for parent in (path, *path.parents):
+        if parent.exists() and not parent.is_dir():
+            raise TopoevalError(f"{path}: {parent} is a file, expected a {what}")
+        if parent.exists():
+            break
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise TopoevalError(f"{path}: cannot create the {what}: {err.strerror or err}") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise TopoevalError(f"{path}: {what} is not writable")
+    try:  # os.access ignores read-only mounts for root in some setups: try for real
+        probe = temp_file(path / ".write-test")
+        probe.unlink()
+    except OSError as err:
+        raise TopoevalError(f"{path}: {what} is not writable: {err.strerror or err}") from None
+    return path

@@ -22,6 +22,72 @@ DEFAULT_HEIGHT_SWEEP = (0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0, None)
 DEFAULT_DELTA_SWEEP = (0.25, 0.5, 1.0, 2.0, 3.0)
 
 
+#: allowed ranges, (low, high) inclusive, with "open" lows marked by a tuple's third value; beyond
+#: them a value is a unit or typing error (and large radii would only make the metrics slow)
+_RANGES: dict[str, tuple[float, float, bool]] = {
+    "coverage_radius": (0.0, 1000.0, True), "consistency_delta": (0.0, 1000.0, True),
+    "robot_radius": (0.0, 10.0, False), "time_tolerance": (0.0, 3600.0, True),
+    "height_threshold": (-1000.0, 1000.0, False), "floor_z": (-1e4, 1e4, False),
+    "min_component_size": (1, 1_000_000, False), "nav_pairs": (0, 1_000_000, False),
+    "seed": (0, 2**32 - 1, False), "worst_pairs": (0, 1_000_000, False),
+}
+_SWEEP_RANGES = {"delta_sweep": "consistency_delta", "height_sweep": "height_threshold"}
+_CHOICES = {"unknown_as": ("occupied", "free"), "run_height_sweep": ("auto", "always", "never"),
+            "reconstruction": ("auto", "se2", "se3"), "outside_vertices": ("error", "allow")}
+
+
+def _number(name: str, v: Any, integer: bool, label: str | None = None) -> float | int:
+    """`v` as a finite number within the range of key `name`, or a one-line error naming `label`."""
+    low, high, open_low = _RANGES[name]
+    name = label or name
+    what = "an integer" if integer else "a number"
+    if isinstance(v, str):  # "5e0", "1.0e3": YAML 1.1 reads these as strings
+        try:
+            v = int(v) if integer else float(v)
+        except ValueError:
+            raise TopoevalError(f"config: {name} must be {what}, got {v!r}") from None
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise TopoevalError(f"config: {name} must be {what}, got {v!r}")
+    if integer and isinstance(v, float):
+        if not v.is_integer():
+            raise TopoevalError(f"config: {name} must be an integer, got {v!r}")
+        v = int(v)
+    if not integer:
+        v = float(v)
+        if not math.isfinite(v):
+            raise TopoevalError(f"config: {name} must be a finite number, got {v!r}")
+    if not (low < v <= high if open_low else low <= v <= high):
+        bracket = "(" if open_low else "["
+        fmt = (lambda x: f"{int(x):d}") if integer else (lambda x: f"{x:g}")
+        raise TopoevalError(f"config: {name} must be in {bracket}{fmt(low)}, {fmt(high)}], got {v!r}")
+    return v
+
+
+def _check(name: str, v: Any) -> Any:
+    """One configuration value, validated and normalised (see `_RANGES`, `_CHOICES`)."""
+    if name in _CHOICES:
+        if v not in _CHOICES[name]:
+            raise TopoevalError(f"config: {name} must be one of {', '.join(_CHOICES[name])}, got {v!r}")
+        return v
+    if name in _SWEEP_RANGES:
+        if v is None:
+            return ()
+        if not isinstance(v, (list, tuple)):
+            v = [v]
+        nullable = name == "height_sweep"
+        return tuple(None if (x is None and nullable) else _number(_SWEEP_RANGES[name], x, False, f"{name} value")
+                     for x in v)
+    if name == "inflate":
+        if not isinstance(v, bool):
+            raise TopoevalError(f"config: inflate must be true or false, got {v!r}")
+        return v
+    if name == "height_threshold" and v is None:
+        return None
+    if name in _RANGES:
+        return _number(name, v, integer=name in ("min_component_size", "nav_pairs", "seed", "worst_pairs"))
+    return v
+
+
 @dataclass(frozen=True)
 class EvalConfig:
     """What every metric needs beyond its inputs. Distances in metres, times in seconds."""
@@ -60,31 +126,8 @@ class EvalConfig:
     worst_pairs: int = 20
 
     def __post_init__(self) -> None:
-        def bad(msg: str) -> TopoevalError:
-            return TopoevalError(f"config: {msg}")
-
-        positive = ("coverage_radius", "consistency_delta", "time_tolerance")
-        for name in positive:
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise bad(f"{name} must be a positive number, got {v!r}")
-        if not (isinstance(self.robot_radius, (int, float)) and self.robot_radius >= 0):
-            raise bad(f"robot_radius must be >= 0, got {self.robot_radius!r}")
-        for name in ("min_component_size", "nav_pairs", "seed", "worst_pairs"):
-            v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
-                raise bad(f"{name} must be a non-negative integer, got {v!r}")
-        choices = {"unknown_as": ("occupied", "free"), "run_height_sweep": ("auto", "always", "never"),
-                   "reconstruction": ("auto", "se2", "se3"), "outside_vertices": ("error", "allow")}
-        for name, allowed in choices.items():
-            if getattr(self, name) not in allowed:
-                raise bad(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
-        if self.height_threshold is not None and not isinstance(self.height_threshold, (int, float)):
-            raise bad(f"height_threshold must be a number or null, got {self.height_threshold!r}")
-        object.__setattr__(self, "delta_sweep", tuple(float(d) for d in self.delta_sweep))
-        object.__setattr__(self, "height_sweep", tuple(None if h is None else float(h) for h in self.height_sweep))
-        if any(d <= 0 for d in self.delta_sweep):
-            raise bad("delta_sweep values must be positive")
+        for f in fields(self):
+            object.__setattr__(self, f.name, _check(f.name, getattr(self, f.name)))
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -125,9 +168,8 @@ def config_help() -> list[tuple[str, Any, str]]:
 
 
 def _coerce(name: str, value: Any) -> Any:
-    """Convert a CLI string or file value to the field's type."""
-    f = {f.name: f for f in fields(EvalConfig)}.get(name)
-    if f is None:
+    """Convert a CLI string or file value to the field's type and check it."""
+    if name not in {f.name for f in fields(EvalConfig)}:
         known = ", ".join(sorted(x.name for x in fields(EvalConfig)))
         raise TopoevalError(f"config: unknown key {name!r} (known: {known})")
     if isinstance(value, str):
@@ -135,20 +177,7 @@ def _coerce(name: str, value: Any) -> Any:
             value = yaml.safe_load(value)
         except yaml.YAMLError:
             pass
-    default = f.default
-    if isinstance(default, tuple):
-        if value is None:
-            return ()
-        if not isinstance(value, (list, tuple)):
-            value = [value]
-        return tuple(value)
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise TopoevalError(f"config: {name} must be true or false, got {value!r}")
-        return value
-    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    return value
+    return _check(name, value)
 
 
 def load_config(path: str | os.PathLike | None = None, overrides: list[str] | dict | None = None) -> EvalConfig:
@@ -172,16 +201,20 @@ def load_config(path: str | os.PathLike | None = None, overrides: list[str] | di
         data = data.get("eval", data) if isinstance(data.get("eval"), dict) else data
         for k, v in data.items():
             try:
-                values[k] = _coerce(k, v)
+                values[str(k)] = _coerce(str(k), v)
             except TopoevalError as err:
-                raise TopoevalError(f"{path}: {err}") from None
+                raise TopoevalError(f"{path}: {str(err).removeprefix('config: ')}") from None
+    label = "override" if isinstance(overrides, dict) else "--set"
     items = overrides.items() if isinstance(overrides, dict) else [
         tuple(o.split("=", 1)) if "=" in o else (o, None) for o in (overrides or [])
     ]
     for k, v in items:
         if v is None:
             raise TopoevalError(f"config override {k!r} must look like key=value")
-        values[k.strip()] = _coerce(k.strip(), v)
+        try:
+            values[str(k).strip()] = _coerce(str(k).strip(), v)
+        except TopoevalError as err:
+            raise TopoevalError(f"{label} {k}={v}: {str(err).removeprefix('config: ')}") from None
     try:
         return EvalConfig(**values)
     except TypeError as err:

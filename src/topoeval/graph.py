@@ -10,6 +10,10 @@ import numpy as np
 
 from .errors import InputError
 
+#: vertex coordinates beyond this (metres) are refused: no indoor map is that large, and the grid
+#: arithmetic of the metrics must never see such numbers
+MAX_COORDINATE = 1e7
+
 Frame = Literal["estimate", "ground_truth"]
 
 
@@ -48,6 +52,10 @@ class TopoGraph:
         if n and not np.all(np.isfinite(pos)):
             bad = ids[int(np.argmax(~np.all(np.isfinite(pos), axis=1)))]
             raise InputError(f"{where}vertex {bad!r} has a NaN or infinite position")
+        if n and np.abs(pos).max() > MAX_COORDINATE:
+            bad = ids[int(np.argmax(np.abs(pos).max(axis=1)))]
+            raise InputError(f"{where}vertex {bad!r} lies {np.abs(pos).max():.3g} m from the origin "
+                             f"(positions beyond {MAX_COORDINATE:.0e} m are refused: a unit or parsing error)")
         t = np.asarray(self.anchor_times, dtype=np.float64).reshape(-1) if n else np.zeros(0)
         if len(t) == 0 and n:
             t = np.full(n, np.nan)
@@ -210,12 +218,12 @@ class TopoGraph:
                 raise InputError(f"{where}vertex {vid!r} has no position (attributes x, y[, z])")
             try:
                 pos.append([float(c) for c in p[:3]])
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):
                 raise InputError(f"{where}vertex {vid!r} has a non-numeric position {p!r}") from None
             t = data.pop("t", None)
             try:
                 times.append(math.nan if t is None else float(t))
-            except (TypeError, ValueError):
+            except (TypeError, ValueError, OverflowError):
                 raise InputError(f"{where}vertex {vid!r} has a non-numeric anchor time {t!r}") from None
             ids.append(vid)
             attrs.append(data)

@@ -141,25 +141,59 @@ class OccupancyMap:
 
 
 # --- reading ----------------------------------------------------------------------------------
+#: the largest map read (cells): 8000 x 8000, a 400 m square building at 5 cm; larger images are
+#: refused before they are decoded, so a header cannot make the reader allocate gigabytes
+MAX_MAP_CELLS = 64_000_000
+
+
 def _read_image(path: Path) -> np.ndarray:
-    """Read a PGM/PNG/... image as (H, W) uint8 grey levels (top row first), alpha-blind."""
+    """Read a PGM/PNG/... image as (H, W) uint8 grey levels (top row first), alpha-blind.
+
+    16-bit images are scaled by their type's range (65535), not by their own maximum, so that a
+    map's grey levels mean the same whatever it contains.
+    """
     from PIL import Image, UnidentifiedImageError
 
     data = read_bytes(path, "map image")
     try:
-        img = Image.open(io.BytesIO(data))
+        with _no_pillow_limit(Image):
+            img = Image.open(io.BytesIO(data))
+        w, h = img.size
+        if w * h > MAX_MAP_CELLS:
+            raise FormatError(f"{path}: image of {w} x {h} pixels is larger than the {MAX_MAP_CELLS:,} cells "
+                              "a map may have")
         img.load()
-    except (UnidentifiedImageError, OSError, ValueError) as err:
-        raise FormatError(f"{path}: not a readable image ({err})") from None
-    if img.mode in ("I;16", "I;16B", "I"):
+    except (UnidentifiedImageError, OSError, ValueError, EOFError, SyntaxError) as err:
+        raise FormatError(f"{path}: not a readable image ({' '.join(str(err).split())})") from None
+    if w == 0 or h == 0:
+        raise FormatError(f"{path}: image has no pixels")
+    if img.mode in ("I;16", "I;16B", "I;16L", "I"):
         arr = np.asarray(img, dtype=np.float64)
-        arr = np.round(arr * 255.0 / max(float(arr.max()), 1.0)).astype(np.uint8)
-        return arr
+        if arr.size and (arr.min() < 0 or arr.max() > 65535):
+            raise FormatError(f"{path}: grey levels outside 0..65535; a map image has 8 or 16 bits per pixel")
+        return np.round(arr * (255.0 / 65535.0)).astype(np.uint8)
+    if img.mode == "F":
+        raise FormatError(f"{path}: floating-point image; a map image has 8 or 16 bits per pixel")
     if img.mode not in ("L", "P", "1"):
         # map_server averages the colour channels and ignores alpha
         rgb = np.asarray(img.convert("RGB"), dtype=np.float64)
         return np.round(rgb.mean(axis=2)).astype(np.uint8)
     return np.asarray(img.convert("L"), dtype=np.uint8)
+
+
+class _no_pillow_limit:
+    """Pillow's own decompression-bomb check raises past 179 M pixels; the size check above, with
+    a clearer message and a lower limit, replaces it while an image is opened."""
+
+    def __init__(self, image_module) -> None:
+        self.image = image_module
+
+    def __enter__(self) -> None:
+        self.saved = self.image.MAX_IMAGE_PIXELS
+        self.image.MAX_IMAGE_PIXELS = None
+
+    def __exit__(self, *exc) -> None:
+        self.image.MAX_IMAGE_PIXELS = self.saved
 
 
 def grid_from_image(
@@ -255,12 +289,15 @@ def load_map(
         free_t = float(meta.get("free_thresh", 0.196) if free_thresh is None else free_thresh)
         neg = bool(int(meta.get("negate", 0))) if negate is None else negate
         mode_v = str(meta.get("mode", "trinary") if mode is None else mode)
-    except (TypeError, ValueError) as err:
+    except (TypeError, ValueError, OverflowError) as err:
         raise FormatError(f"{path}: bad value in map YAML ({err})") from None
     if not (res > 0 and math.isfinite(res)):
         raise FormatError(f"{path}: resolution must be positive, got {meta['resolution']}")
-    if len(org) not in (2, 3):
-        raise FormatError(f"{path}: origin must be [x, y, yaw], got {meta.get('origin')}")
+    if len(org) not in (2, 3) or not all(math.isfinite(v) and abs(v) <= 1e7 for v in org):
+        raise FormatError(f"{path}: origin must be [x, y, yaw] of finite numbers (metres, radians), "
+                          f"got {meta.get('origin')}")
+    if not (res >= 1e-4 and res <= 1e3):
+        raise FormatError(f"{path}: resolution {res} m per cell is outside 0.0001..1000")
     if not (0.0 <= free_t <= occ_t <= 1.0):
         raise FormatError(f"{path}: need 0 <= free_thresh <= occupied_thresh <= 1, got {free_t}, {occ_t}")
     if mode_v not in ("trinary", "scale", "raw"):

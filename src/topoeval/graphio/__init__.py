@@ -72,6 +72,12 @@ def _parse_json(path: Path, data: bytes) -> Any:
         raise FormatError(f"{path}: malformed JSON at line {err.lineno} column {err.colno}: {err.msg}") from None
     except (UnicodeDecodeError, RecursionError) as err:
         raise FormatError(f"{path}: not a JSON text ({type(err).__name__})") from None
+    except ValueError as err:  # an integer longer than Python converts (sys.get_int_max_str_digits)
+        raise FormatError(f"{path}: malformed JSON: a number is too long ({str(err).split(';')[0]})") from None
+
+
+# what a reader may raise on content it did not expect; each becomes a one-line FormatError naming the file
+_READER_ERRORS = (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError)
 
 
 def detect_format(path: str | os.PathLike) -> str:
@@ -89,8 +95,11 @@ def detect_format(path: str | os.PathLike) -> str:
     if head.lstrip()[:1] in (b"{", b"["):
         obj = _parse_json(path, read_bytes(path, "graph file"))
         for fmt in fmts.values():
-            if fmt.kind == "json" and fmt.matches is not None and fmt.matches(obj):
-                return fmt.name
+            try:
+                if fmt.kind == "json" and fmt.matches is not None and fmt.matches(obj):
+                    return fmt.name
+            except _READER_ERRORS as err:
+                raise FormatError(f"{path}: malformed {fmt.name} graph ({type(err).__name__}: {err})") from None
         raise FormatError(f"{path}: JSON of no known graph format (known: {', '.join(sorted(fmts))})")
     raise FormatError(f"{path}: not a graph file of any known format (known: {', '.join(sorted(fmts))})")
 
@@ -120,8 +129,13 @@ def load_graph(path: str | os.PathLike, format: str | None = None, **options: An
         return fmt.load(path, **options)  # type: ignore[misc]
     except TopoevalError:
         raise
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as err:
-        raise FormatError(f"{path}: malformed {fmt.name} graph ({type(err).__name__}: {err})") from None
+    except _READER_ERRORS as err:
+        raise FormatError(f"{path}: malformed {fmt.name} graph ({type(err).__name__}: {_short(err)})") from None
+
+
+def _short(err: BaseException) -> str:
+    text = " ".join(str(err).split())
+    return text if len(text) <= 200 else text[:197] + "..."
 
 
 def save_graph(graph: TopoGraph, path: str | os.PathLike, format: str = "topoeval") -> Path:

@@ -24,11 +24,25 @@ def _load(path: Path) -> TopoGraph:
         g = nx.read_graphml(io.BytesIO(data))
     except (ParseError, nx.NetworkXError, ValueError, KeyError, LookupError) as err:  # LookupError: unknown encoding
         raise FormatError(f"{path}: malformed GraphML ({err})") from None
+    _refuse_duplicate_ids(data, path)
     if g.is_directed():
         g = g.to_undirected()
     if g.is_multigraph():
         g = nx.Graph(g)
     return TopoGraph.from_networkx(g, source=str(path))
+
+
+def _refuse_duplicate_ids(data: bytes, path: Path) -> None:
+    """networkx merges <node> elements sharing an id (the later one wins); refuse them instead."""
+    from xml.etree.ElementTree import fromstring
+
+    seen: set[str] = set()
+    for el in fromstring(data).iter():
+        if el.tag.rsplit("}", 1)[-1] == "node":
+            vid = el.get("id")
+            if vid in seen:
+                raise FormatError(f"{path}: duplicate vertex id {vid!r}")
+            seen.add(vid)
 
 
 def _save(graph: TopoGraph, path: Path) -> None:

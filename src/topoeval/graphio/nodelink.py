@@ -28,7 +28,10 @@ def _from_json(obj: dict, source: str) -> TopoGraph:
     for i, n in enumerate(obj["nodes"]):
         if not isinstance(n, dict) or "id" not in n:
             raise FormatError(f"{source}: node #{i} has no 'id'")
-        ids.add(n["id"] if not isinstance(n["id"], list) else tuple(n["id"]))
+        vid = n["id"] if not isinstance(n["id"], list) else tuple(n["id"])
+        if vid in ids:  # networkx would merge the two, the later one winning
+            raise FormatError(f"{source}: duplicate vertex id {vid!r} (node #{i})")
+        ids.add(vid)
     for i, e in enumerate(links):
         if not isinstance(e, dict) or "source" not in e or "target" not in e:
             raise FormatError(f"{source}: link #{i} needs 'source' and 'target'")
