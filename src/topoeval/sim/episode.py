@@ -26,7 +26,6 @@ import io
 import json
 import math
 import os
-import tempfile
 import zipfile
 import zlib
 from collections.abc import Iterator
@@ -37,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from .._io import temp_file
 from ..errors import FormatError, InputError, TopoevalError
 from ..maps import OccupancyMap
 from ..trajectory import Trajectory
@@ -165,12 +165,9 @@ class EpisodeWriter:
         self._chunks: list[dict[str, Any]] = []
         self._n_points = 0
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+            self._tmp = temp_file(self.path)
         except OSError as err:
             raise TopoevalError(f"{self.path}: cannot write episode: {err.strerror}") from None
-        os.close(fd)
-        self._tmp = Path(tmp)
         self._zip: zipfile.ZipFile | None = zipfile.ZipFile(self._tmp, "w", allowZip64=True)
 
     # --- writing -----------------------------------------------------------------------------
@@ -220,7 +217,11 @@ class EpisodeWriter:
         info.compress_type = zipfile.ZIP_DEFLATED
         info.external_attr = 0o644 << 16
         assert self._zip is not None
-        self._zip.writestr(info, data, compresslevel=self.compresslevel)
+        try:
+            self._zip.writestr(info, data, compresslevel=self.compresslevel)
+        except OSError as err:  # a full disk: nothing half-written stays behind
+            self.abort()
+            raise TopoevalError(f"{self.path}: cannot write episode: {err.strerror or err}") from None
 
     def _flush(self) -> None:
         if not self._buf_points:
@@ -276,6 +277,9 @@ class EpisodeWriter:
             self._zip.close()
             self._zip = None
             os.replace(self._tmp, self.path)
+        except OSError as err:
+            self.abort()
+            raise TopoevalError(f"{self.path}: cannot write episode: {err.strerror or err}") from None
         except BaseException:
             self.abort()
             raise
@@ -335,10 +339,32 @@ class Episode:
             return None
         return s["angle_min"] + np.arange(int(s["beams"])) * s["angle_increment"]
 
-    def _read(self, zf: zipfile.ZipFile, name: str) -> np.ndarray:
+    def _read(self, zf: zipfile.ZipFile, name: str, shape: tuple[int, ...], dtypes: tuple[str, ...]) -> np.ndarray:
+        """Member `name`, which must hold an array of `shape` and one of `dtypes`; its .npy header is
+        checked against them, and its size against the header, before any data is read."""
         try:
-            with zf.open(name) as fh:
-                return np.lib.format.read_array(fh, allow_pickle=False)
+            info = zf.getinfo(name)
+            with zf.open(info) as fh:
+                version = np.lib.format.read_magic(fh)
+                if version == (1, 0):
+                    got_shape, fortran, dtype = np.lib.format.read_array_header_1_0(fh)
+                elif version == (2, 0):
+                    got_shape, fortran, dtype = np.lib.format.read_array_header_2_0(fh)
+                else:
+                    raise ValueError(f".npy version {version}")
+                if tuple(got_shape) != tuple(shape) or dtype.str.lstrip("<>|=") not in dtypes or fortran:
+                    raise FormatError(f"{self.path}: damaged episode, {name} holds a {dtype} array of shape "
+                                      f"{tuple(got_shape)}, the header declares {tuple(shape)}")
+                nbytes = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+                if info.file_size - fh.tell() != nbytes:
+                    raise FormatError(f"{self.path}: damaged episode, {name} has {info.file_size - fh.tell()} bytes "
+                                      f"of data for {nbytes} declared")
+                data = fh.read(nbytes)
+            if len(data) != nbytes:
+                raise EOFError("truncated member")
+            return np.frombuffer(data, dtype=dtype).reshape(shape)
+        except FormatError:
+            raise
         except _READ_ERRORS as err:
             raise FormatError(f"{self.path}: damaged episode, cannot read {name} ({err})") from None
 
@@ -348,24 +374,24 @@ class Episode:
         except (zipfile.BadZipFile, OSError) as err:
             raise FormatError(f"{self.path}: cannot open episode ({err})") from None
 
-    def _read_one(self, name: str) -> np.ndarray:
+    def _read_one(self, name: str, shape: tuple[int, ...], dtypes: tuple[str, ...] = ("f8",)) -> np.ndarray:
         with self._open() as zf:
-            return self._read(zf, name)
+            return self._read(zf, name, shape, dtypes)
 
     @cached_property
     def timestamps(self) -> np.ndarray:
         """(N,) seconds."""
-        return self._read_one("trajectory/timestamps.npy")
+        return self._read_one("trajectory/timestamps.npy", (len(self),))
 
     @cached_property
     def gt_poses(self) -> np.ndarray:
         """(N, 7) ground-truth poses (x, y, z, qx, qy, qz, qw)."""
-        return self._read_one("trajectory/gt_poses.npy")
+        return self._read_one("trajectory/gt_poses.npy", (len(self), 7))
 
     @cached_property
     def odom_poses(self) -> np.ndarray:
         """(N, 7) odometry poses (x, y, z, qx, qy, qz, qw)."""
-        return self._read_one("trajectory/odom_poses.npy")
+        return self._read_one("trajectory/odom_poses.npy", (len(self), 7))
 
     def gt_trajectory(self) -> Trajectory:
         return pose7_to_trajectory(self.timestamps, self.gt_poses, source=f"{self.path} (ground truth)")
@@ -379,7 +405,7 @@ class Episode:
         info = self.header.get("map")
         if not info:
             raise TopoevalError(f"{self.path}: episode has no ground-truth map")
-        grid = self._read_one("map/grid.npy")
+        grid = self._read_one("map/grid.npy", tuple(info["shape"]), ("u1",))
         try:
             return OccupancyMap(grid, info["resolution"], tuple(info["origin"]), source=str(self.path))
         except (TopoevalError, KeyError, TypeError) as err:
@@ -401,16 +427,17 @@ class Episode:
                 if c0 + cn <= start or c0 >= stop:
                     continue
                 prefix = f"chunks/{ci:06d}/"
-                counts = self._read(zf, prefix + "counts.npy").astype(np.int64)
-                raw = self._read(zf, prefix + "points.npy")
-                if raw.ndim != 2 or raw.shape[0] != 3 or len(counts) != cn or raw.shape[1] != counts.sum():
+                counts = self._read(zf, prefix + "counts.npy", (cn,), ("i4",)).astype(np.int64)
+                if np.any(counts < 0) or counts.sum() != int(chunk["points"]):
                     raise FormatError(f"{self.path}: damaged episode, chunk {ci} has inconsistent sizes")
+                raw = self._read(zf, prefix + "points.npy", (3, int(chunk["points"])), (_DTYPES[chunk["dtype"]],))
                 if chunk.get("encoding") == "delta":
                     pts = np.ascontiguousarray((np.cumsum(raw, axis=1, dtype=np.int64) * float(chunk["quantum"])).T, dtype=np.float32)
                 else:
                     pts = np.ascontiguousarray(raw.T, dtype=np.float32)
                 pts.setflags(write=False)
-                scans = self._read(zf, prefix + "scan.npy") if self.scan_spec else None
+                scans = (self._read(zf, prefix + "scan.npy", (cn, int(self.scan_spec["beams"])), ("f4",))
+                         if self.scan_spec else None)
                 offsets = np.concatenate([[0], np.cumsum(counts)])
                 for j in range(max(start - c0, 0), min(stop - c0, cn)):
                     i = c0 + j
@@ -434,6 +461,9 @@ def open_episode(path: str | os.PathLike) -> Episode:
         raise FormatError(f"{path}: not a topoeval episode (not a zip container)")
     try:
         with zipfile.ZipFile(path) as zf:
+            size = zf.getinfo(HEADER).file_size
+            if size > MAX_HEADER_BYTES:
+                raise FormatError(f"{path}: episode header declares {size:,} bytes (at most {MAX_HEADER_BYTES:,})")
             raw = zf.read(HEADER)
     except KeyError:
         raise FormatError(f"{path}: not a topoeval episode (no {HEADER})") from None
@@ -441,14 +471,78 @@ def open_episode(path: str | os.PathLike) -> Episode:
         raise FormatError(f"{path}: damaged episode ({err})") from None
     try:
         header = json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise FormatError(f"{path}: malformed episode header ({err})") from None
+    except (UnicodeDecodeError, ValueError, RecursionError) as err:
+        raise FormatError(f"{path}: malformed episode header ({' '.join(str(err).split())[:200]})") from None
     if not isinstance(header, dict) or header.get("format") != FORMAT:
         raise FormatError(f"{path}: not a topoeval episode (header format is {header.get('format') if isinstance(header, dict) else None!r})")
     version = header.get("version")
     if not isinstance(version, int) or version > VERSION:
         raise FormatError(f"{path}: episode format version {version!r} is newer than this topoeval reads ({VERSION})")
-    for key in ("frames", "chunks"):
-        if key not in header:
-            raise FormatError(f"{path}: episode header lacks '{key}'")
+    problem = _header_problem(header)
+    if problem:
+        raise FormatError(f"{path}: damaged episode header: {problem}")
     return Episode(path, header)
+
+
+# --- the header's schema: every size a reader allocates comes from here, so each is bounded ------
+MAX_HEADER_BYTES = 64 * 2**20
+MAX_FRAMES = 10_000_000
+MAX_CHUNK_POINTS = 100_000_000  # 1.2 GB of int32 coordinates
+MAX_BEAMS = 100_000
+_DTYPES = {"int16": "i2", "int32": "i4", "float32": "f4"}
+
+
+def _is_int(v: Any, low: int, high: int) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and low <= v <= high
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _header_problem(h: dict[str, Any]) -> str | None:
+    """What is wrong with an episode header, or None: types, ranges and the chunk table's coverage."""
+    from ..maps import MAX_MAP_CELLS
+
+    if not _is_int(h.get("frames"), 0, MAX_FRAMES):
+        return f"'frames' must be an integer in 0..{MAX_FRAMES}, got {h.get('frames')!r}"
+    chunks = h.get("chunks")
+    if not isinstance(chunks, list):
+        return f"'chunks' must be a list, got {type(chunks).__name__}"
+    at = 0
+    for i, c in enumerate(chunks):
+        if not isinstance(c, dict):
+            return f"chunk {i} is not a mapping"
+        if c.get("start") != at or not _is_int(c.get("count"), 1, MAX_FRAMES):
+            return f"chunk {i} must start at frame {at} and hold at least one frame"
+        at += c["count"]
+        if not _is_int(c.get("points"), 0, MAX_CHUNK_POINTS):
+            return f"chunk {i}: 'points' must be an integer in 0..{MAX_CHUNK_POINTS}, got {c.get('points')!r}"
+        if c.get("dtype") not in _DTYPES or c.get("encoding") not in ("delta", "plain"):
+            return f"chunk {i}: unknown encoding {c.get('encoding')!r} / dtype {c.get('dtype')!r}"
+        if c["encoding"] == "delta" and not (_is_num(c.get("quantum")) and c["quantum"] > 0):
+            return f"chunk {i}: 'quantum' must be a positive number, got {c.get('quantum')!r}"
+    if at != h["frames"]:
+        return f"the chunks hold {at} frames, 'frames' says {h['frames']}"
+    m = h.get("map")
+    if m is not None:
+        if not isinstance(m, dict):
+            return "'map' must be a mapping or null"
+        shape = m.get("shape")
+        if not (isinstance(shape, list) and len(shape) == 2 and all(_is_int(v, 1, MAX_MAP_CELLS) for v in shape)
+                and shape[0] * shape[1] <= MAX_MAP_CELLS):
+            return f"map 'shape' must be [rows, columns] with at most {MAX_MAP_CELLS:,} cells, got {shape!r}"
+        if not (_is_num(m.get("resolution")) and m["resolution"] > 0):
+            return f"map 'resolution' must be a positive number, got {m.get('resolution')!r}"
+        origin = m.get("origin")
+        if not (isinstance(origin, list) and len(origin) in (2, 3) and all(_is_num(v) for v in origin)):
+            return f"map 'origin' must be [x, y, yaw], got {origin!r}"
+    scan = h.get("scan")
+    if scan is not None:
+        if not isinstance(scan, dict) or not _is_int(scan.get("beams"), 1, MAX_BEAMS):
+            return f"scan 'beams' must be an integer in 1..{MAX_BEAMS}"
+        if not all(_is_num(scan.get(k)) for k in ("angle_min", "angle_increment")):
+            return "scan 'angle_min' and 'angle_increment' must be numbers"
+    if not isinstance(h.get("meta", {}), dict):
+        return "'meta' must be a mapping"
+    return None
