@@ -13,7 +13,7 @@ from typing import Any
 
 from .. import __version__
 from .spec import BenchSpec
-from .store import Store, key_of, safe
+from .store import Store, key_of, method_label, precomputed_digest, safe, unique_name
 
 
 def episode_key(spec: BenchSpec, scene: str, seed: int) -> str:
@@ -57,8 +57,7 @@ def _precomputed(method: str, scene: str, condition: str):
 
 
 def case_id(scene: str, method: str, condition: str, seed: int) -> str:
-    label = safe(method if not method.startswith("graphs:") else "graphs-" + Path(method[7:]).name)
-    return f"{safe(scene)}__{label}__{condition}__s{seed}"
+    return f"{unique_name(scene)}__{method_label(method)}__{condition}__s{seed}"
 
 
 def case_stage(root: str, spec: BenchSpec, scene: str, method: str, condition: str, seed: int) -> dict[str, Any]:
@@ -83,7 +82,7 @@ def case_stage(root: str, spec: BenchSpec, scene: str, method: str, condition: s
         if method.startswith("graphs:"):
             graph, user_traj = _precomputed(method, scene, condition)
             est = user_traj or est
-            gkey = key_of("user-graph", ekey, method, condition, graph.num_vertices, graph.num_edges)
+            gkey = key_of("user-graph", ekey, method, condition, precomputed_digest(method, scene, condition))
         else:
             gkey = key_of("graph", ekey, method, params, condition)
             gpath = store.path("graphs", f"{cid}-{gkey}.json")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +30,39 @@ def key_of(*parts: Any) -> str:
 def safe(name: str) -> str:
     """A file-name-safe form of a scene or method name."""
     return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)[:80]
+
+
+def unique_name(name: str) -> str:
+    """`safe(name)`, with a short hash of `name` when `safe` had to change it, so that two names
+    never share a file name (a/b_c and a_b/c, KIND:1 and KIND_1)."""
+    s = safe(name)
+    return s if s == name else f"{s[:64]}-{key_of(name)[:8]}"
+
+
+def method_label(method: str) -> str:
+    """The case-id part of a method: its name, or for 'graphs:DIR' the folder's name and a hash of
+    its path (r1/run and r2/run are different methods)."""
+    if method.startswith("graphs:"):
+        folder = os.path.normpath(method[7:])
+        return f"graphs-{safe(Path(folder).name)[:48]}-{key_of('graphs', folder)[:8]}"
+    return unique_name(method)
+
+
+def precomputed_digest(method: str, scene: str, condition: str) -> str:
+    """A hash of the names and contents of a 'graphs:DIR' method's files for one case
+    (DIR/<scene>/<condition>.*), so that an edited graph or trajectory is evaluated again."""
+    folder = Path(method.split(":", 1)[1]) / scene
+    h = hashlib.sha256()
+    for p in sorted(folder.glob(f"{condition}.*")) if folder.is_dir() else []:
+        h.update(p.name.encode() + b"\0")
+        try:
+            with open(p, "rb") as fh:
+                for block in iter(lambda: fh.read(1 << 20), b""):
+                    h.update(block)
+        except OSError:
+            h.update(b"unreadable")  # the stage's own reader reports it
+        h.update(b"\0")
+    return h.hexdigest()[:16]
 
 
 class Store:
