@@ -26,13 +26,13 @@ def scene_kind(path: str | os.PathLike) -> str | None:
     head = read_head(path, 4096, "scene asset")
     if is_house(head):
         return "house"
-    return "mesh" if mesh_type(head) is not None else None
+    return "mesh" if mesh_type(head, Path(path).stat().st_size) is not None else None
 
 
 def _kind(path: Path) -> str:
     kind = scene_kind(path)
     if kind is None:
-        raise FormatError(f"{path}: not a scene asset (a .glb / .ply / .obj mesh or a Matterport3D .house file)")
+        raise FormatError(f"{path}: not a scene asset (a .glb / .ply / .obj / .stl mesh or a Matterport3D .house file)")
     return kind
 
 

@@ -23,16 +23,25 @@ def _list_formats() -> None:
             extra.append("trajectory: " + info.trajectory_description)
         typer.echo(f"  {name:10s} {fmt.description}" + (f" [{'; '.join(extra)}]" if extra else ""))
     typer.echo(f"scene assets (--from {' / '.join(KINDS)}, written as a map_server YAML + PGM):")
-    typer.echo("  mesh       .glb / .ply / .obj mesh, sliced at robot height per level")
+    typer.echo("  mesh       .glb (y-up) / .ply / .obj / .stl (z-up unless --up) mesh, sliced at robot height per level")
     typer.echo("  house      Matterport3D .house file, region floor polygons per level")
 
 
-def _convert_scene(source: Path, output: Path, kind: Optional[str], level: Optional[int], resolution: float) -> None:
-    from ..assets import load_house_map, load_mesh_map, load_scene_map
+_ASSET_SUFFIXES = {".glb": "mesh file", ".gltf": "mesh file", ".ply": "mesh file", ".obj": "mesh file",
+                   ".stl": "mesh file", ".house": "house file"}
+
+
+def _convert_scene(source: Path, output: Path, kind: Optional[str], level: Optional[int], resolution: float,
+                   options: dict) -> None:
+    from ..assets import load_house_map, load_mesh_map, load_scene_map, scene_kind
+    from ..errors import TopoevalError
     from ..maps import save_map
 
+    kind = kind or scene_kind(source)
+    if options.get("up") is not None and kind != "mesh":
+        raise TopoevalError("--up is for meshes (.ply / .obj / .stl; glTF is y-up by its specification)")
     load = {"mesh": load_mesh_map, "house": load_house_map}.get(kind or "", load_scene_map)
-    occ = load(source, level=level, resolution=resolution)
+    occ = load(source, level=level, resolution=resolution, **{k: v for k, v in options.items() if v is not None})
     written = save_map(occ, output)
     typer.echo(f"wrote {written} (+ {written.with_suffix('.pgm').name}): {occ.width}x{occ.height} cells "
                f"at {occ.resolution} m" + (f", level {level}" if level is not None else ""))
@@ -58,6 +67,7 @@ def register(app: typer.Typer) -> None:
         frame: Optional[str] = typer.Option(None, "--frame", help="Mark the graph's positions as 'estimate' or 'ground_truth'."),
         level: Optional[int] = typer.Option(None, "--level", help="Scene asset: the level to map (required when it has several)."),
         resolution: float = typer.Option(0.05, "--resolution", help="Scene asset: map resolution (m/cell)."),
+        up: Optional[str] = typer.Option(None, "--up", help="Mesh: the file's up axis, x, y or z (default: y for glTF, z for .ply / .obj / .stl)."),
         list_formats: bool = typer.Option(False, "--list-formats", help="List the formats and exit."),
     ) -> None:
         """Convert a system's graph to another format (and its trajectory to TUM), or a scene asset to a map."""
@@ -72,14 +82,21 @@ def register(app: typer.Typer) -> None:
             raise TopoevalError("convert needs an INPUT (see topoeval convert --help)")
         from ..assets import KINDS, scene_kind
 
+        if not source.exists() and (from_ in KINDS or source.suffix.lower() in _ASSET_SUFFIXES):
+            what = {"mesh": "mesh file", "house": "house file"}.get(from_ or "") or _ASSET_SUFFIXES[source.suffix.lower()]
+            raise TopoevalError(f"{source}: {what} not found")
+        if up is not None and up not in ("x", "y", "z"):
+            raise TopoevalError(f"--up must be x, y or z, got {up!r}")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
+                if up is not None and not (from_ in KINDS or (source.is_file() and scene_kind(source) is not None)):
+                    raise TopoevalError("--up is for scene meshes, not graphs")
                 is_scene = from_ in KINDS or (from_ is None and source.is_file() and scene_kind(source) is not None)
                 if is_scene:
                     if output is None:
                         raise TopoevalError("convert needs an OUTPUT map file for a scene asset")
-                    _convert_scene(source, output, from_, level, resolution)
+                    _convert_scene(source, output, from_, level, resolution, {"up": up})
                     return
                 _convert(source, output, from_, to, trajectory_out, frame,
                          {"topic": topic, "time": time, "namespaces": namespace or None,
