@@ -58,8 +58,11 @@ def register(app: typer.Typer) -> None:
 
         Example: topoeval eval --map ex/map.yaml --graph ex/graph.json --gt-traj ex/gt.tum --est-traj ex/est.tum
         """
+        from .._io import check_output_file
         from ..metrics import evaluate
 
+        if out_path:  # before any work: a result that cannot be written is found out now
+            check_output_file(out_path, "result file")
         occ_map, g, gt, est, cfg, inputs = opt.load_inputs(map, graph, graph_format, gt_traj, est_traj, config, set_,
                                                            resolution, origin, grey_as, free_thresh, occupied_thresh,
                                                            graph_option)
