@@ -1,6 +1,7 @@
 """`topoeval convert` through the real entry point, and the library function under it."""
 
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,8 @@ def csv_graph(tmp_path):
 def test_csv_to_each_writable_format_and_back(csv_graph, tmp_path, capsys):
     for to in ("topoeval", "node-link", "graphml", "prism", "mp3d"):
         out = tmp_path / f"out-{to}"
-        assert main(["convert", str(csv_graph), str(out), "--to", to]) == 0
+        frame = ["--frame", "ground_truth"] if to == "mp3d" else []
+        assert main(["convert", str(csv_graph), str(out), "--to", to, *frame]) == 0
         g = load_graph(out)
         assert (g.num_vertices, g.num_edges) == (3, 2)
     assert "3 vertices, 2 edges" in capsys.readouterr().out
@@ -103,12 +105,74 @@ def test_real_hydra_file(tmp_path, capsys):
 
 def test_scene_asset_to_map(tmp_path, capsys):
     trimesh = pytest.importorskip("trimesh")
-    room = trimesh.util.concatenate([
-        trimesh.creation.box((4, 3, 0.1), transform=trimesh.transformations.translation_matrix([2, 1.5, -0.05])),
-        trimesh.creation.box((0.2, 3, 2.5), transform=trimesh.transformations.translation_matrix([4.1, 1.5, 1.25])),
-    ])
-    room.export(tmp_path / "room.glb")
-    assert main(["convert", str(tmp_path / "room.glb"), str(tmp_path / "map.yaml"), "--resolution", "0.1"]) == 0
+    box, move = trimesh.creation.box, trimesh.transformations.translation_matrix
+    walls = [box((4.4, 0.2, 2.5), transform=move([2, y, 1.25])) for y in (-0.1, 3.1)]
+    walls += [box((0.2, 3, 2.5), transform=move([x, 1.5, 1.25])) for x in (-0.1, 4.1)]
+    room = trimesh.util.concatenate([box((4, 3, 0.1), transform=move([2, 1.5, -0.05])), *walls])
+    room.export(tmp_path / "room.ply")  # z-up, as PLY files are read by default
+    assert main(["convert", str(tmp_path / "room.ply"), str(tmp_path / "map.yaml"), "--resolution", "0.1"]) == 0
     m = load_map(tmp_path / "map.yaml")
     assert m.resolution == 0.1 and m.free_mask().sum() > 0 and m.occupied_mask().sum() > 0
     assert "map.yaml" in capsys.readouterr().out
+
+
+# --- conversions that would lose data ----------------------------------------------------------
+
+def _timed_graph(frame="estimate"):
+    from topoeval.graph import TopoGraph
+
+    return TopoGraph.from_lists([{"id": 1, "position": [0, 0, 0], "t": 1.5}, {"id": 2, "position": [1, 0, 0], "t": 2.5},
+                                 {"id": 3, "position": [1, 1, 0]}], [(1, 2), (2, 3)], frame=frame)
+
+
+def test_prism_keeps_anchor_times_in_an_extension_field(tmp_path, recwarn):
+    from topoeval.graphio import save_graph
+
+    save_graph(_timed_graph(), tmp_path / "graph.json", "prism")
+    assert json.loads((tmp_path / "graph.json").read_text())["vertices"][0]["timestamp"] == 1.5
+    back = load_graph(tmp_path / "graph.json")
+    np.testing.assert_array_equal(back.anchor_times, [1.5, 2.5, np.nan])
+    assert not [w for w in recwarn if "anchor times" in str(w.message)]
+
+
+def test_ros_bag_warns_that_anchor_times_are_lost(tmp_path):
+    pytest.importorskip("rosbags")
+    from topoeval.graphio import save_graph
+    from topoeval.graphio._loss import LossWarning
+
+    with pytest.warns(LossWarning, match="ros-bag cannot hold anchor times; the 2 of 3 vertices"):
+        save_graph(_timed_graph(), tmp_path / "g.bag", "ros-bag")
+    assert load_graph(tmp_path / "g.bag").num_vertices == 3
+
+
+def test_mp3d_warns_about_the_estimate_frame_and_times(tmp_path):
+    from topoeval.graphio import save_graph
+    from topoeval.graphio._loss import LossWarning
+
+    with pytest.warns(LossWarning) as caught:
+        save_graph(_timed_graph(), tmp_path / "c.json", "mp3d")
+    messages = " ".join(str(w.message) for w in caught)
+    assert "estimate frame" in messages and "mp3d cannot hold anchor times" in messages
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LossWarning)
+        save_graph(_timed_graph("ground_truth").replace(anchor_times=np.full(3, np.nan)), tmp_path / "gt.json", "mp3d")
+
+
+def test_convert_prints_the_loss(csv_graph, tmp_path, capsys):
+    (tmp_path / "timed.csv").write_text("id,x,y,t\n1,0,0,1.0\n2,1,0,2.0\n")
+    (tmp_path / "timed_edges.csv").write_text("u,v\n1,2\n")
+    assert main(["convert", str(tmp_path / "timed.csv"), str(tmp_path / "o.json"), "--to", "mp3d"]) == 0
+    err = capsys.readouterr().err
+    assert "warning:" in err and "estimate frame" in err and "anchor times" in err
+
+
+def test_csv_output_names_both_files_after_its_stem(csv_graph, tmp_path, capsys):
+    assert main(["convert", str(csv_graph), str(tmp_path / "run.csv"), "--to", "csv"]) == 0
+    out = capsys.readouterr().out
+    assert (tmp_path / "run.csv").is_file() and (tmp_path / "run_edges.csv").is_file()
+    assert "run.csv" in out and "run_edges.csv" in out
+    back = load_graph(tmp_path / "run.csv")
+    assert (back.num_vertices, back.num_edges) == (3, 2)
+    # a nodes table keeps its edges beside it as before
+    assert main(["convert", str(csv_graph), str(tmp_path / "sub_nodes.csv"), "--to", "csv"]) == 0
+    assert (tmp_path / "sub_edges.csv").is_file() and "sub_edges.csv" in capsys.readouterr().out

@@ -40,6 +40,8 @@ def _convert_scene(source: Path, output: Path, kind: Optional[str], level: Optio
     kind = kind or scene_kind(source)
     if options.get("up") is not None and kind != "mesh":
         raise TopoevalError("--up is for meshes (.ply / .obj / .stl; glTF is y-up by its specification)")
+    if options.get("join_width") is not None and kind != "house":
+        raise TopoevalError("--join-width is for Matterport3D .house files")
     load = {"mesh": load_mesh_map, "house": load_house_map}.get(kind or "", load_scene_map)
     occ = load(source, level=level, resolution=resolution, **{k: v for k, v in options.items() if v is not None})
     written = save_map(occ, output)
@@ -67,6 +69,7 @@ def register(app: typer.Typer) -> None:
         frame: Optional[str] = typer.Option(None, "--frame", help="Mark the graph's positions as 'estimate' or 'ground_truth'."),
         level: Optional[int] = typer.Option(None, "--level", help="Scene asset: the level to map (required when it has several)."),
         resolution: float = typer.Option(0.05, "--resolution", help="Scene asset: map resolution (m/cell)."),
+        join_width: Optional[float] = typer.Option(None, "--join-width", help="House: close gaps between rooms up to this wide (m, default 0.25)."),
         up: Optional[str] = typer.Option(None, "--up", help="Mesh: the file's up axis, x, y or z (default: y for glTF, z for .ply / .obj / .stl)."),
         list_formats: bool = typer.Option(False, "--list-formats", help="List the formats and exit."),
     ) -> None:
@@ -96,7 +99,7 @@ def register(app: typer.Typer) -> None:
                 if is_scene:
                     if output is None:
                         raise TopoevalError("convert needs an OUTPUT map file for a scene asset")
-                    _convert_scene(source, output, from_, level, resolution, {"up": up})
+                    _convert_scene(source, output, from_, level, resolution, {"up": up, "join_width": join_width})
                     return
                 _convert(source, output, from_, to, trajectory_out, frame,
                          {"topic": topic, "time": time, "namespaces": namespace or None,
@@ -121,7 +124,12 @@ def _convert(source: Path, output: Optional[Path], from_: Optional[str], to: str
         trajectory_options={k: v for k, v in trajectory_options.items() if v is not None},
     )
     if result.output is not None:
-        typer.echo(f"wrote {result.output} ({result.to_format}): {result.vertices} vertices, {result.edges} edges "
+        also = ""
+        if result.to_format == "csv":
+            from ..graphio.csvgraph import edges_path
+
+            also = f" and {edges_path(result.output, writing=True)}"
+        typer.echo(f"wrote {result.output}{also} ({result.to_format}): {result.vertices} vertices, {result.edges} edges "
                    f"from {source} ({result.from_format})")
     if result.trajectory_out is not None:
         typer.echo(f"wrote {result.trajectory_out} (TUM): {result.poses} poses")

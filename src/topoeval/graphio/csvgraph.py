@@ -37,12 +37,19 @@ def _sniff(head: bytes) -> bool:
     return tuple(cols[:3]) == NODE_COLUMNS or tuple(cols[:2]) == EDGE_COLUMNS
 
 
-def edges_path(nodes: str | os.PathLike) -> Path:
-    """Where the edges table of a nodes table lies by default."""
+def edges_path(nodes: str | os.PathLike, *, writing: bool = False) -> Path:
+    """Where the edges table of a nodes table lies: "nodes" in the name replaced by "edges"
+    (run3_nodes.csv -> run3_edges.csv), else the name's stem + "_edges" (graph.csv ->
+    graph_edges.csv; when reading and that is absent, an edges.csv beside it)."""
     nodes = Path(nodes)
     name = nodes.name
     k = name.lower().rfind("nodes")
-    return nodes.with_name(name[:k] + "edges" + name[k + 5:] if k >= 0 else "edges.csv")
+    if k >= 0:
+        return nodes.with_name(name[:k] + "edges" + name[k + 5:])
+    own = nodes.with_name(f"{nodes.stem}_edges{nodes.suffix or '.csv'}")
+    if writing or own.exists() or not nodes.with_name("edges.csv").exists():
+        return own
+    return nodes.with_name("edges.csv")
 
 
 def _rows(path: Path, what: str) -> Iterator[tuple[int, list[str]]]:
@@ -172,11 +179,11 @@ def save_csv(graph: TopoGraph, path: Path) -> None:
             yield row + [_scalar(graph.edge_attrs[k].get(key, "")) for key in ekeys]
 
     _write(path, ["id", "x", "y", "z"] + (["t"] if has_t else []) + vkeys, nodes())
-    _write(edges_path(path), ["u", "v"] + (["weight"] if has_w else []) + ekeys, edge_rows())
+    _write(edges_path(path, writing=True), ["u", "v"] + (["weight"] if has_w else []) + ekeys, edge_rows())
 
 
 FORMAT = register(GraphFormat(
-    name="csv", description="nodes.csv (id,x,y[,z][,t]) with edges.csv (u,v[,weight]) next to it",
+    name="csv", description="NAME.csv (id,x,y[,z][,t]) with NAME_edges.csv (u,v[,weight]) next to it (nodes.csv: edges.csv)",
     kind="file", sniff=_sniff, load=load_csv, save=save_csv,
 ))
 declare(ReaderInfo(format="csv", options=("edges",)))

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from pathlib import Path
 from typing import Any, Literal
 
@@ -18,6 +19,7 @@ import numpy as np
 from .._io import atomic_write_text
 from ..errors import FormatError, TopoevalError
 from ..graph import TopoGraph
+from ._loss import LossWarning, warn_dropped_times
 from . import GraphFormat, register
 from ._jsonstream import read_array
 from .readers import ReaderInfo, declare
@@ -92,7 +94,9 @@ def load_mp3d(path: str | os.PathLike, *, position: Position = "floor") -> TopoG
     read_array(path, viewpoint)
     n = len(ids)
     if len(set(ids)) != n:
-        raise FormatError(f"{source}: an image_id occurs twice")
+        seen: set = set()
+        dup = next(i for i in ids if i in seen or seen.add(i))  # type: ignore[func-returns-value]
+        raise FormatError(f"{source}: duplicate vertex id {dup!r} (an image_id occurs twice)")
     for vid, row in zip(ids, rows):
         if len(row) != n:
             raise FormatError(f"{source}: viewpoint {vid!r}: 'unobstructed' has {len(row)} entries, not one per viewpoint ({n})")
@@ -108,7 +112,15 @@ def load_mp3d(path: str | os.PathLike, *, position: Position = "floor") -> TopoG
 
 
 def save_mp3d(graph: TopoGraph, path: Path) -> None:
-    """Write a connectivity JSON: one viewpoint per vertex (identity rotation), every edge unobstructed."""
+    """Write a connectivity JSON: one viewpoint per vertex (identity rotation), every edge unobstructed.
+
+    The format holds ground-truth poses only: a graph in the estimate frame is written with a
+    `LossWarning` (its positions are read back as ground truth), anchor times are dropped with one."""
+    if graph.frame != "ground_truth" and graph.num_vertices:
+        warnings.warn(f"{path}: mp3d holds ground-truth poses, but this graph is in the method's estimate frame: its "
+                      f"positions are written as they are and read back as ground truth, where they need not lie on "
+                      f"the scene's map (convert with --frame ground_truth to say they are)", LossWarning, stacklevel=2)
+    warn_dropped_times(graph, path, "mp3d")
     n = graph.num_vertices
     adj = np.zeros((n, n), bool)
     adj[graph.edges[:, 0], graph.edges[:, 1]] = True

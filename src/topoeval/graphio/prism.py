@@ -5,6 +5,8 @@
 (metres, radians, in the method's odometry frame); ``edges[i]`` is vertex i's adjacency list, each
 entry the neighbour's index and the relative pose from i to it (stored in both directions).
 PRISM-TopoMap saves it inside a folder, next to each vertex's local grid; the folder may be given.
+topoeval keeps a vertex's anchor time in an extension field ``"timestamp"`` (seconds) that
+PRISM-TopoMap itself neither writes nor reads.
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ def load_prism(path: str | os.PathLike) -> TopoGraph:
         raise TopoevalError(f"{path}: PRISM-TopoMap graph file not found")
     source = str(path)
     poses: list[list[float]] = []
+    times: list[float] = []
     adjacency: list[list[tuple[int, float]]] = []
 
     def vertex(item: Any) -> None:
@@ -55,6 +58,10 @@ def load_prism(path: str | os.PathLike) -> TopoGraph:
         if not (isinstance(p, list) and len(p) == 3 and all(_number(c) for c in p)):
             raise FormatError(f"{source}: vertex #{k} needs 'pose_for_visualization' [x, y, theta]")
         poses.append([float(c) for c in p])
+        t = item.get("timestamp")
+        if t is not None and not _number(t):
+            raise FormatError(f"{source}: vertex #{k}: 'timestamp' must be a number")
+        times.append(math.nan if t is None else float(t))
 
     def neighbours(item: Any) -> None:
         i = len(adjacency)
@@ -87,12 +94,13 @@ def load_prism(path: str | os.PathLike) -> TopoGraph:
     a = np.array(poses, float).reshape(n, 3)
     pos = np.column_stack([a[:, :2], np.zeros(n)])
     meta = {"source": source, "source_format": "prism"}
-    return TopoGraph(tuple(range(n)), pos, np.full(n, np.nan), np.array(edges, np.int64).reshape(-1, 2),
+    return TopoGraph(tuple(range(n)), pos, np.array(times, float).reshape(n), np.array(edges, np.int64).reshape(-1, 2),
                      np.array(weights, float), "estimate", tuple({"theta": float(t)} for t in a[:, 2]), (), meta)
 
 
 def save_prism(graph: TopoGraph, path: Path) -> None:
-    """Write graph.json (no descriptors: topoeval has none); relative poses from positions and "theta"."""
+    """Write graph.json (no descriptors: topoeval has none); relative poses from positions and "theta",
+    anchor times in the extension field "timestamp"."""
     import json
 
     n = graph.num_vertices
@@ -106,6 +114,9 @@ def save_prism(graph: TopoGraph, path: Path) -> None:
             adjacency[a].append([b, [float(x) for x in rel]])
     vertices = [{"pose_for_visualization": [float(graph.positions[i, 0]), float(graph.positions[i, 1]), float(theta[i])]}
                 for i in range(n)]
+    for i, t in enumerate(graph.anchor_times.tolist()):
+        if math.isfinite(t):
+            vertices[i]["timestamp"] = t
     if path.is_dir():
         path = path / FILE_NAME
     atomic_write_text(path, json.dumps({"vertices": vertices, "edges": adjacency}) + "\n")

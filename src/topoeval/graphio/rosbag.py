@@ -30,6 +30,7 @@ from ..errors import FormatError, TopoevalError
 from ..graph import TopoGraph
 from ..trajectory import Trajectory, quat_to_matrix
 from . import GraphFormat, register
+from ._loss import warn_dropped_times
 from .readers import ReaderInfo, ReadWarning, declare, read_head
 
 MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
@@ -356,8 +357,10 @@ def graph_markers(typestore: Any, graph: TopoGraph, *, frame_id: str = "map", st
 
 
 def save_bag_graph(graph: TopoGraph, path: Path, *, topic: str = "/topological_graph") -> None:
-    """Write `graph` as one MarkerArray message in a ROS 1 bag (for RViz, or as test input)."""
+    """Write `graph` as one MarkerArray message in a ROS 1 bag (for RViz, or as test input). Markers
+    hold no anchor times: they are dropped with a `LossWarning`."""
     _rosbags()
+    warn_dropped_times(graph, path, "ros-bag")
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
 
