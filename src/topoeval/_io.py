@@ -54,6 +54,11 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     OS errors (a read-only folder, a full disk) become one-line `TopoevalError`s naming the file.
     """
     path = Path(path)
+    if path.is_dir():
+        raise TopoevalError(f"{path}: is a directory, expected a file to write")
+    blocking = next((p for p in path.parents if p.exists() and not p.is_dir()), None)
+    if blocking is not None:
+        raise TopoevalError(f"{path}: cannot write: {blocking} is a file, not a folder")
     try:
         tmp = temp_file(path)
     except OSError as err:

@@ -43,7 +43,7 @@ def _number(name: str, v: Any, integer: bool, label: str | None = None) -> float
     what = "an integer" if integer else "a number"
     if isinstance(v, str):  # "5e0", "1.0e3": YAML 1.1 reads these as strings
         try:
-            v = int(v) if integer else float(v)
+            v = float(v)
         except ValueError:
             raise TopoevalError(f"config: {name} must be {what}, got {v!r}") from None
     if isinstance(v, bool) or not isinstance(v, (int, float)):

@@ -4,11 +4,11 @@ space shaded, failed navigation pairs marked (the paper's Figure 20 style)."""
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ._io import temp_file
 from .errors import TopoevalError
 from .result import EvalResult
 
@@ -56,7 +56,7 @@ def draw_result(result: EvalResult, occupancy_map, ax=None, *, title: str | None
                    label="failed goal")
         ax.legend(loc="upper right", fontsize=7)
     v = result.values
-    ax.set_title(title or (f"components {v['components']}  coverage {v['coverage']:.2f}  "
+    ax.set_title(_plain(title) if title else (f"components {v['components']}  coverage {v['coverage']:.2f}  "
                            f"P_obstacle {v['p_obstacle']:.2f}  success {v['success']:.2f}  SPL {v['spl']:.2f}"),
                  fontsize=9)
     ax.set_xlim(x0, x1)
@@ -73,15 +73,23 @@ def save_figure(fig, path: str | os.PathLike, dpi: int = 150) -> Path:
     fmt = path.suffix.lstrip(".").lower()
     if fmt not in ("png", "svg", "pdf"):
         raise TopoevalError(f"{path}: figure must end in .png, .svg or .pdf")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".{fmt}", dir=path.parent)
-    os.close(fd)
+    try:
+        tmp = temp_file(path, suffix=f".{fmt}")
+    except OSError as err:
+        raise TopoevalError(f"{path}: cannot write: {err.strerror or err}") from None
     try:
         fig.savefig(tmp, format=fmt, dpi=dpi, bbox_inches="tight")
         os.replace(tmp, path)
+    except OSError as err:
+        raise TopoevalError(f"{path}: cannot write: {err.strerror or err}") from None
     finally:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
     return path
+
+
+def _plain(text: str) -> str:
+    """A label shown as written: '$' would start matplotlib's mathtext (and a bad formula fails the figure)."""
+    return text.replace("$", r"\$")
 
 
 def plot_result(result: EvalResult, occupancy_map, path: str | os.PathLike, *, title: str | None = None) -> Path:

@@ -17,5 +17,6 @@ def progress(**kw):
 
     return Progress(
         TextColumn("[progress.description]{task.description}"), BarColumn(), MofNCompleteColumn(),
-        TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=False, **kw,
+        TimeElapsedColumn(), TimeRemainingColumn(), console=console, transient=False,
+        **{"disable": not console.is_terminal, **kw},
     )

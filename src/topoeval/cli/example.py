@@ -13,11 +13,13 @@ def register(app: typer.Typer) -> None:
     @app.command("example")
     def example_cmd(
         folder: Path = typer.Argument(Path("example"), help="Folder to write into (created if missing)."),
-        seed: int = typer.Option(0, help="Seed of the odometry noise."),
+        seed: int = typer.Option(0, "--seed", min=0, help="Seed of the odometry noise."),
     ) -> None:
         """Write an example map, ground-truth and odometry trajectories, and a graph to FOLDER."""
+        from .._io import check_output_dir
         from ..example import write_example
 
+        check_output_dir(folder, "example folder")
         paths = write_example(folder, seed)
         for name, p in paths.items():
             out.print(f"{name:>6}: {p}")

@@ -33,6 +33,9 @@ def register(app: typer.Typer) -> None:
             params[key.strip().replace("-", "_")] = value.strip()
         if poses not in ("odom", "gt"):
             raise TopoevalError(f"--poses must be odom or gt, got {poses!r}")
+        from .._io import check_output_file
+
+        check_output_file(out, "graph file")
         ep = open_episode(episode)
         mapper = get_mapper(method, **params)  # a bad name or parameter fails before the progress bar
         if quiet:

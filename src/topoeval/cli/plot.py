@@ -34,9 +34,14 @@ def register(app: typer.Typer) -> None:
         Components are coloured, edges crossing obstacles red, uncovered free space shaded orange,
         failed navigation starts (x) and goals (+) marked.
         """
+        from .._io import check_output_file
+        from ..errors import TopoevalError
         from ..metrics import evaluate
         from ..plot import plot_result
 
+        if out_path.suffix.lower() not in (".png", ".svg", ".pdf"):
+            raise TopoevalError(f"{out_path}: figure must end in .png, .svg or .pdf")
+        check_output_file(out_path, "figure")
         occ_map, g, gt, est, cfg, inputs = opt.load_inputs(map, graph, graph_format, gt_traj, est_traj, config, set_,
                                                            resolution, origin, grey_as, free_thresh, occupied_thresh,
                                                            graph_option)

@@ -43,7 +43,7 @@ def list_cmd(
 def show_cmd(
     scene: str = typer.Argument(..., help=_SCENE_HELP),
     png: Optional[Path] = typer.Option(None, "--png", help="Write a top view of the map and the trajectory."),
-    seed: int = typer.Option(0, "--seed", help="Trajectory seed."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Trajectory seed."),
 ) -> None:
     """A scene's characteristics, and optionally a top-view PNG."""
     from ..scenes import characteristics, open_scene, scene_map, scene_trajectory
@@ -69,13 +69,17 @@ def export_cmd(
     trajectory: Optional[Path] = typer.Option(None, "--trajectory", help="Also write the ground-truth trajectory (TUM)."),
     resolution: float = typer.Option(0.05, "--resolution", help="Map resolution, m per cell."),
     robot_height: float = typer.Option(0.88, "--robot-height", help="Top of the obstacle band above the floor, m."),
-    seed: int = typer.Option(0, "--seed", help="Trajectory seed."),
+    seed: int = typer.Option(0, "--seed", min=0, help="Trajectory seed."),
 ) -> None:
     """Write a scene's mesh, and optionally its ground-truth map and trajectory."""
+    from .._io import check_output_file
     from ..maps import save_map
     from ..scenes import export_scene, open_scene, scene_map, scene_trajectory
     from ..trajectory import write_tum
 
+    for path, what in ((output, "mesh file"), (map_yaml, "map file"), (trajectory, "trajectory file")):
+        if path is not None:
+            check_output_file(path, what)
     s = open_scene(scene)
     export_scene(s, output)
     console.print(f"wrote {output}")

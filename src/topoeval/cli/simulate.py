@@ -21,7 +21,7 @@ def register(app: typer.Typer) -> None:
         scene: str = typer.Option(..., "--scene", help="Scene name from the scene suite."),
         out: Path = typer.Option(..., "--out", "-o", help="Episode file to write (e.g. run.episode)."),
         noise: str = typer.Option("paper", "--noise", help=f"Odometry noise model: {_choices(NOISE)}."),
-        seed: int = typer.Option(0, "--seed", help="Seed of the trajectory, odometry noise and range noise."),
+        seed: int = typer.Option(0, "--seed", min=0, help="Seed of the trajectory, odometry noise and range noise."),
         trajectory: Optional[Path] = typer.Option(None, "--trajectory", help="Follow this TUM trajectory instead of the planned one."),
         sensor: str = typer.Option("panoramic", "--sensor", help=f"Sensor: {_choices(SENSORS)}."),
         max_length: Optional[float] = typer.Option(None, "--max-length", help="Stop after this much path (metres)."),
@@ -37,6 +37,14 @@ def register(app: typer.Typer) -> None:
         from ._common import out as console_out
         from ._common import progress
 
+        from .._io import check_output_file
+        from ..errors import TopoevalError
+
+        if max_length is not None and not (max_length > 0 and max_length < 1e6):
+            raise TopoevalError(f"--max-length must be a positive length in metres, got {max_length}")
+        if not (0.001 <= resolution <= 10):
+            raise TopoevalError(f"--resolution must be in 0.001..10 m per cell, got {resolution}")
+        check_output_file(out, "episode file")
         sensor_opts = SENSORS.parse_options(sensor, sensor_option)
         noise_opts = NOISE.parse_options(noise, noise_option)
         traj = read_tum(trajectory) if trajectory is not None else None
