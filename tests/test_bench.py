@@ -108,7 +108,7 @@ def test_a_failing_case_is_recorded_and_the_rest_go_on(tmp_path, capsys):
     cfg = tmp_path / "bench.yaml"
     cfg.write_text(f"method_params:\n  '{CRUMBS}': {{fail_if_start_x_below: {(xs[0] + xs[1]) / 2}}}\n")
     code = bench(tmp_path / "r", "--method", CRUMBS, "--config", str(cfg))
-    assert code == 2
+    assert code == 3
     recs = records(tmp_path / "r")
     failed = [r for r in recs if r["status"] != "ok"]
     assert len(recs) == 4 and len(failed) == 2 and {r["condition"] for r in failed} == {"gt", "paper"}

@@ -99,3 +99,144 @@ def test_precomputed_folders_with_the_same_name_are_both_kept(crumbs_graph, tmp_
     # stable: the same names again give the same case ids
     again = bench_api(tmp_path / "out", [a, b])
     assert [r["case"] for r in again] == [r["case"] for r in recs]
+
+
+# --- item: a bad config is one line, exit 1, before any work --------------------------------------
+BAD_FILES = [
+    ("max_length_m: abc", "max_length_m"),
+    ("max_length_m: -5", "max_length_m"),
+    ("max_length_m: .nan", "max_length_m"),
+    ("seeds: [abc]", "seeds"),
+    ("seeds: [-1]", "seeds"),
+    ("seeds: [true]", "seeds"),
+    ("seeds: [0, 0]", "seeds"),
+    ("map_resolution: -1", "map_resolution"),
+    ("map_resolution: 0", "map_resolution"),
+    ("map_resolution: .inf", "map_resolution"),
+    ("sensor: sonar", "sensor"),
+    ("noise: 7", "noise"),
+    ("overlays: maybe", "overlays"),
+    ("conditions: [gt, sideways]", "conditions"),
+    ("scenes: []", "scenes"),
+    ("scenes: [3]", "scenes"),
+    ("methods: {a: b}", "methods"),
+    (f"method_params: {{'{CRUMBS}': {{bogus: 1}}}}", "bogus"),
+    (f"method_params: {{'{CRUMBS}': {{spacing: abc}}}}", "spacing"),
+    (f"method_params: {{'{CRUMBS}': 5}}", "method_params"),
+    ("method_params: {skeleton: {}}", "skeleton"),
+    ("eval: 5", "eval"),
+    ("frobnicate: 1", "frobnicate"),
+    ("1: 2", "'1'"),
+    ("- a list", "mapping"),
+    ("scenes: [unclosed", "malformed YAML"),
+]
+
+
+@pytest.mark.parametrize("text,key", BAD_FILES, ids=[b[0][:30] for b in BAD_FILES])
+def test_a_bad_config_file_is_one_line_naming_file_and_key(text, key, tmp_path, capsys):
+    from topoeval.cli import main
+
+    cfg = tmp_path / "bench.yaml"
+    cfg.write_text(text + "\n")
+    out = tmp_path / "results"
+    assert main(["bench", "--out", str(out), "--config", str(cfg), "--method", CRUMBS, *CLI_TINY[:2]]) == 1
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in err, err
+    assert str(cfg) in lines[0] and key in lines[0], lines[0]
+    assert not out.exists()  # nothing was started
+
+
+BAD_ARGS = [
+    (["--max-length", "-5"], "--max-length"),
+    (["--max-length", "0"], "--max-length"),
+    (["--max-length", "nan"], "--max-length"),
+    (["--seed", "-1"], "--seed"),
+    (["--seed", "3", "--seed", "3"], "--seed"),
+    (["--condition", "gt", "--condition", "gt"], "--condition"),
+    (["--sensor", "sonar"], "--sensor"),
+    (["--scene", "house:-1"], "house:-1"),
+    (["--method", "graphs:nowhere"], "nowhere"),
+    (["--backend", "mpi"], "--backend"),
+]
+
+
+@pytest.mark.parametrize("args,needle", BAD_ARGS, ids=[" ".join(a[0]) for a in BAD_ARGS])
+def test_a_bad_argument_is_one_line_naming_the_option(args, needle, tmp_path, capsys):
+    from topoeval.cli import main
+
+    out = tmp_path / "results"
+    assert main(["bench", "--out", str(out), "--method", CRUMBS, *CLI_TINY[:2], *args]) == 1
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in err, err
+    assert needle in lines[0], lines[0]
+    assert not out.exists()
+
+
+def test_bad_settings_through_the_installed_command(tmp_path):
+    cfg = tmp_path / "bench.yaml"
+    cfg.write_text("max_length_m: abc\n")
+    proc = topoeval("bench", "--out", tmp_path / "r", "--config", cfg, "--method", CRUMBS)
+    assert proc.returncode == 1
+    one_error_line(proc, str(cfg), "max_length_m")
+    proc = topoeval("bench", "--out", tmp_path / "r", "--seed", "-1", "--method", CRUMBS)
+    assert proc.returncode == 1
+    one_error_line(proc, "--seed")
+    assert not (tmp_path / "r").exists()
+
+
+def test_the_spec_checks_values_given_through_the_api():
+    from topoeval.bench import BenchSpec
+    from topoeval.errors import TopoevalError
+
+    with pytest.raises(TopoevalError, match="bench: seeds"):
+        BenchSpec(scenes=[SCENE], methods=[CRUMBS], seeds=[-1])
+    with pytest.raises(TopoevalError, match="bench: scenes"):
+        BenchSpec(scenes=[], methods=[CRUMBS])
+    assert BenchSpec(scenes=SCENE, methods=[CRUMBS], max_length_m="1e3").scenes == (SCENE,)  # not ('a', 'p', ...)
+    assert BenchSpec(scenes=[SCENE], methods=[CRUMBS], max_length_m="1e3").max_length_m == 1000.0
+
+
+# --- item: output folders that cannot be written ------------------------------------------------
+def test_an_existing_file_as_out(tmp_path):
+    f = tmp_path / "somefile"
+    f.write_text("x")
+    for cmd in (["bench", "--out", f, "--method", CRUMBS, *CLI_TINY], ["bench", "--out", f / "sub", "--method", CRUMBS, *CLI_TINY]):
+        proc = topoeval(*cmd)
+        assert proc.returncode == 1
+        one_error_line(proc, str(f))
+    assert f.read_text() == "x"
+
+
+@pytest.fixture
+def read_only(tmp_path):
+    """A read-only bind mount (as root even writes are refused there); skipped where mounting is not allowed."""
+    src, ro = tmp_path / "src", tmp_path / "ro"
+    src.mkdir()
+    ro.mkdir()
+    (src / "existing").mkdir()
+    if subprocess.run(["mount", "--bind", str(src), str(ro)], capture_output=True).returncode != 0:
+        pytest.skip("cannot bind-mount here (not root, or no mount permission)")
+    try:
+        if subprocess.run(["mount", "-o", "remount,bind,ro", str(ro)], capture_output=True).returncode != 0:
+            pytest.skip("cannot remount read-only here")
+        yield ro
+    finally:
+        subprocess.run(["umount", str(ro)], capture_output=True)
+
+
+def test_a_read_only_out_is_one_line_before_any_work(read_only, tmp_path):
+    for out in (read_only / "existing", read_only / "new"):
+        proc = topoeval("bench", "--out", out, "--method", CRUMBS, *CLI_TINY)
+        assert proc.returncode == 1
+        one_error_line(proc, str(out))
+        assert "cases" not in proc.stderr  # refused before the run was announced
+    os.rmdir(tmp_path / "src" / "existing")  # nothing was written behind the mount
+
+
+def test_compare_into_a_read_only_folder(crumbs_graph, read_only):
+    run = crumbs_graph.parents[2]
+    proc = topoeval("compare", run, "--out", read_only / "existing")
+    assert proc.returncode == 1
+    one_error_line(proc, str(read_only / "existing"))

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import csv
+import html
+import io
 import math
 from collections import defaultdict
 from dataclasses import dataclass
@@ -80,22 +83,34 @@ def _fmt(x: float, metric: str) -> str:
     return f"{x:.2f}" if metric == "components" else f"{x:.3f}"
 
 
+def _csv(rows: list[list[str]]) -> str:
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(rows)
+    return buf.getvalue()
+
+
 def summary_csv(rows: list[dict]) -> str:
     head = ["method", "condition", "scenes", "failed"]
     for m in TABLE_METRICS:
         head += [f"{m}_mean", f"{m}_std", f"{m}_ci_low", f"{m}_ci_high"]
-    lines = [",".join(head)]
+    body = [head]
     for r in rows:
         cells = [r["method"], r["condition"], str(r["scenes"]), str(r["failed"])]
         for m in TABLE_METRICS:
             s = r[m]
             cells += [f"{v:.6g}" for v in (s.mean, s.std, s.ci_low, s.ci_high)]
-        lines.append(",".join(_csv_cell(c) for c in cells))
-    return "\n".join(lines) + "\n"
+        body.append(cells)
+    return _csv(body)
 
 
-def _csv_cell(c: str) -> str:
-    return f'"{c}"' if any(ch in c for ch in ',"') else c
+def md(text: str) -> str:
+    """Text for a Markdown table cell: no HTML, no table or link syntax, no line breaks."""
+    text = " ".join(str(text).split())
+    text = "".join("\\" + c if c in MD_SPECIAL else c for c in text)
+    return html.escape(text, quote=False)
+
+
+MD_SPECIAL = set("\\`*[]|")
 
 
 def summary_markdown(rows: list[dict]) -> str:
@@ -105,18 +120,23 @@ def summary_markdown(rows: list[dict]) -> str:
     for r in rows:
         cells = [f"{_fmt(r[m].mean, m)} ± {_fmt(r[m].std, m)}" for m in TABLE_METRICS]
         failed = f" ({r['failed']} failed)" if r["failed"] else ""
-        out.append(f"| {r['method']} | {r['condition']} | {r['scenes']}{failed} | " + " | ".join(cells) + " |")
+        out.append(f"| {md(r['method'])} | {md(r['condition'])} | {r['scenes']}{failed} | " + " | ".join(cells) + " |")
     out.append("")
     out.append("Mean ± standard deviation over scenes; 95% bootstrap confidence intervals in summary.csv.")
     return "\n".join(out) + "\n"
 
 
+TEX_ESCAPES = {"\\": r"\textbackslash{}", "{": r"\{", "}": r"\}", "$": r"\$", "&": r"\&", "#": r"\#",
+               "^": r"\^{}", "_": r"\_", "%": r"\%", "~": r"\textasciitilde{}"}
+
+
 def _tex(s: str) -> str:
-    return s.replace("\\", "\\textbackslash{}").replace("_", "\\_").replace("&", "\\&").replace("%", "\\%")
+    """Text for a LaTeX table: every special character escaped, no line breaks."""
+    return "".join(TEX_ESCAPES.get(c, c) for c in " ".join(str(s).split()))
 
 
 def summary_latex(rows: list[dict]) -> str:
-    labels = [METRICS[m].label.replace("_", "\\_") + ("$\\downarrow$" if METRICS[m].better == "lower" else "$\\uparrow$")
+    labels = [_tex(METRICS[m].label) + ("$\\downarrow$" if METRICS[m].better == "lower" else "$\\uparrow$")
               for m in TABLE_METRICS]
     out = ["\\begin{tabular}{ll" + "r" * len(TABLE_METRICS) + "}", "\\toprule",
            "Method & Condition & " + " & ".join(labels) + " \\\\", "\\midrule"]
@@ -143,14 +163,12 @@ def scene_table_text(records: list[dict], metric: str, kind: str) -> str:
     cols, scenes, values = scene_table(records, metric)
     means = [float(np.nanmean(col)) if np.any(np.isfinite(col)) else math.nan for col in zip(*values)] if values else []
     if kind == "csv":
-        lines = [",".join(["scene"] + [_csv_cell(c) for c in cols])]
-        lines += [",".join([s] + [f"{v:.6g}" for v in row]) for s, row in zip(scenes, values)]
-        lines.append(",".join(["mean"] + [f"{v:.6g}" for v in means]))
-        return "\n".join(lines) + "\n"
+        return _csv([["scene", *cols], *([s] + [f"{v:.6g}" for v in row] for s, row in zip(scenes, values)),
+                     ["mean"] + [f"{v:.6g}" for v in means]])
     if kind == "md":
         lines = [f"**{METRICS[metric].label}** ({METRICS[metric].better} is better)", "",
-                 "| Scene | " + " | ".join(cols) + " |", "|---|" + "---:|" * len(cols)]
-        lines += [f"| {s} | " + " | ".join(_fmt(v, metric) for v in row) + " |" for s, row in zip(scenes, values)]
+                 "| Scene | " + " | ".join(md(c) for c in cols) + " |", "|---|" + "---:|" * len(cols)]
+        lines += [f"| {md(s)} | " + " | ".join(_fmt(v, metric) for v in row) + " |" for s, row in zip(scenes, values)]
         lines.append("| **mean** | " + " | ".join(_fmt(v, metric) for v in means) + " |")
         return "\n".join(lines) + "\n"
     lines = ["\\begin{tabular}{l" + "r" * len(cols) + "}", "\\toprule",

@@ -7,24 +7,43 @@ from pathlib import Path
 
 import numpy as np
 
-from .._io import atomic_write_bytes, atomic_write_text
+from .._io import atomic_write_bytes, atomic_write_text, check_output_dir, read_text
 from ..errors import TopoevalError
 from ..result import METRICS
 from .aggregate import TABLE_METRICS, summary, summary_csv, summary_markdown
 
 
+RECORD_FIELDS = {"case": str, "scene": str, "method": str, "condition": str, "status": str}
+
+
 def load_records(run: Path) -> list[dict]:
-    """The case records of a results folder."""
-    cases = sorted((run / "cases").glob("*.json")) if (run / "cases").is_dir() else []
+    """The case records of a results folder (each checked: a broken one is an error naming it)."""
+    run = Path(run)
+    try:
+        cases = sorted((run / "cases").glob("*.json")) if (run / "cases").is_dir() else []
+    except OSError as err:
+        raise TopoevalError(f"{run}: cannot read the results folder: {err.strerror or err}") from None
     if not cases:
         raise TopoevalError(f"{run}: not a benchmark results folder (no cases/*.json)")
-    records = []
-    for p in cases:
-        try:
-            records.append(json.loads(p.read_text()))
-        except json.JSONDecodeError:
-            raise TopoevalError(f"{p}: malformed case record") from None
-    return records
+    return [_record(p) for p in cases]
+
+
+def _record(path: Path) -> dict:
+    try:
+        rec = json.loads(read_text(path, "case record"))
+    except (json.JSONDecodeError, RecursionError):
+        raise TopoevalError(f"{path}: malformed case record (not JSON)") from None
+    if not isinstance(rec, dict):
+        raise TopoevalError(f"{path}: malformed case record (not a mapping)")
+    for key, kind in RECORD_FIELDS.items():
+        if not isinstance(rec.get(key), kind):
+            raise TopoevalError(f"{path}: malformed case record ({key!r} missing or not a {kind.__name__})")
+    if rec["status"] == "ok":
+        values = rec.get("values")
+        if not isinstance(values, dict) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) or v is None for v in values.values()):
+            raise TopoevalError(f"{path}: malformed case record ('values' must map metrics to numbers)")
+    return rec
 
 
 def compare_runs(runs: list[Path], *, labels: list[str] | None = None, out_dir: Path | None = None):
@@ -32,14 +51,15 @@ def compare_runs(runs: list[Path], *, labels: list[str] | None = None, out_dir: 
     labels = list(labels or [])
     if labels and len(labels) != len(runs):
         raise TopoevalError(f"--label given {len(labels)} times for {len(runs)} runs")
-    names = labels or [Path(r).name or str(r) for r in runs]
+    names = labels or [Path(r).resolve().name or str(r) for r in runs]
+    if out_dir is not None:
+        out_dir = check_output_dir(out_dir, "output folder")
     rows = []
     for name, run in zip(names, runs):
         for r in summary(load_records(Path(run))):
             rows.append({"run": name, **r})
     files = []
     if out_dir is not None:
-        out_dir = Path(out_dir)
         csv = summary_csv([{**r, "method": f"{r['run']}/{r['method']}"} for r in rows])
         atomic_write_text(out_dir / "compare.csv", csv.replace("method,", "run/method,", 1))
         atomic_write_text(out_dir / "compare.md", summary_markdown([{**r, "method": f"{r['run']}: {r['method']}"} for r in rows]))
@@ -49,11 +69,18 @@ def compare_runs(runs: list[Path], *, labels: list[str] | None = None, out_dir: 
 
 
 def _plot(rows) -> bytes:
-    import io
-
     import matplotlib
 
     matplotlib.use("Agg", force=False)
+    from .report import no_mathtext
+
+    with no_mathtext():
+        return _draw(rows)
+
+
+def _draw(rows) -> bytes:
+    import io
+
     import matplotlib.pyplot as plt
 
     groups = [f"{r['method']} ({r['condition']})" for r in rows]

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import base64
+import contextlib
 import html
 import io
 import math
-import shutil
 from collections import defaultdict
 from pathlib import Path
 
@@ -14,7 +14,7 @@ import numpy as np
 
 from .._io import atomic_write_bytes, atomic_write_text
 from ..result import METRICS
-from .aggregate import TABLE_METRICS, scene_table_text, summary, summary_csv, summary_latex, summary_markdown
+from .aggregate import TABLE_METRICS, md, scene_table_text, summary, summary_csv, summary_latex, summary_markdown
 
 HEIGHT_METRICS = ("components", "coverage", "p_obstacle", "success")
 
@@ -32,6 +32,16 @@ def height_curves(records: list[dict]) -> dict[tuple[str, str], dict[str, list[t
     return {k: {m: sorted((h, float(np.mean(v))) for h, v in hs.items()) for m, hs in ms.items()} for k, ms in acc.items()}
 
 
+@contextlib.contextmanager
+def no_mathtext():
+    """Matplotlib with mathtext off: names with '$' in them are drawn as they are (a
+    `$\\sqrt$` in a method name is not a formula, and an unbalanced '$' is no error)."""
+    import matplotlib
+
+    with matplotlib.rc_context({"text.parse_math": False}):
+        yield
+
+
 def _figure_bytes(fig, fmt: str = "png", dpi: int = 120) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format=fmt, dpi=dpi, bbox_inches="tight")
@@ -45,6 +55,11 @@ def height_figure(curves) -> bytes | None:
     import matplotlib
 
     matplotlib.use("Agg", force=False)
+    with no_mathtext():
+        return _height_figure(curves)
+
+
+def _height_figure(curves) -> bytes:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(HEIGHT_METRICS), figsize=(4 * len(HEIGHT_METRICS), 3.4))
@@ -67,7 +82,10 @@ def height_figure(curves) -> bytes | None:
 
 
 def write_outputs(records: list[dict], root: str | Path, spec_dict: dict | None = None) -> list[dict]:
-    """Write summary.*, tables/, figures/, failures and report.html into the results folder."""
+    """Write summary.*, tables/, figures/, failures and report.html into the results folder.
+
+    A file that cannot be written (a full disk, a read-only folder) is a TopoevalError naming it.
+    """
     root = Path(root)
     rows = summary(records)
     atomic_write_text(root / "summary.csv", summary_csv(rows))
@@ -82,15 +100,17 @@ def write_outputs(records: list[dict], root: str | Path, spec_dict: dict | None 
     overlays = []
     for r in records:
         src = r.get("overlay")
-        if r.get("status") == "ok" and src and Path(src).exists():
-            dst = root / "figures" / "overlays" / f"{r['case']}.png"
-            dst.parent.mkdir(parents=True, exist_ok=True)
-            tmp = dst.with_suffix(".png.tmp")
-            shutil.copyfile(src, tmp)
-            tmp.replace(dst)
-            overlays.append((r, dst))
+        if r.get("status") != "ok" or not src:
+            continue
+        try:
+            data = Path(src).read_bytes()
+        except OSError:  # not drawn (or removed since): the report goes without it
+            continue
+        atomic_write_bytes(root / "figures" / "overlays" / f"{r['case']}.png", data)
+        overlays.append((r, data))
     failed = [r for r in records if r.get("status") != "ok"]
-    lines = ["# Failed cases", ""] + [f"- {r['case']}: {r.get('stage', '?')}: {r.get('error', '')}" for r in failed]
+    lines = ["# Failed cases", ""] + [f"- {md(r['case'])}: {md(r.get('stage', '?'))}: {md(r.get('error', ''))}"
+                                      for r in failed]
     atomic_write_text(root / "failures.md", "\n".join(lines if failed else ["# Failed cases", "", "none"]) + "\n")
     atomic_write_text(root / "report.html", _html(rows, records, fig, overlays, failed, spec_dict or {}))
     return rows
@@ -145,11 +165,11 @@ def _html(rows, records, height_png, overlays, failed, spec) -> str:
         parts.append("<p>none</p>")
     if overlays:
         parts.append("<h2>Graph overlays</h2><div class='grid'>")
-        for r, path in overlays:
+        for r, png in overlays:
             v = r["values"]
             cap = (f"{r['scene']} · {r['method']} · {r['condition']}: comp {v['components']}, cov {v['coverage']:.2f}, "
                    f"P_obs {v['p_obstacle']:.2f}, succ {v['success']:.2f}")
-            parts.append(f"<figure><img src='{_b64(path.read_bytes())}'><figcaption>{html.escape(cap)}</figcaption></figure>")
+            parts.append(f"<figure><img src='{_b64(png)}'><figcaption>{html.escape(cap)}</figcaption></figure>")
         parts.append("</div>")
     parts.append("</body></html>")
     return "\n".join(parts)

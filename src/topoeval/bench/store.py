@@ -18,7 +18,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from .._io import atomic_write_text
+from .._io import atomic_write_text, remove_stale_temp
+from ..errors import TopoevalError
 
 
 def key_of(*parts: Any) -> str:
@@ -65,19 +66,26 @@ def precomputed_digest(method: str, scene: str, condition: str) -> str:
     return h.hexdigest()[:16]
 
 
+OUTPUTS = ("spec.json", "summary.csv", "summary.md", "summary.tex", "failures.md", "report.html")
+SUBFOLDERS = ("cache", "cases", "tables", "figures")
+
+
 class Store:
     def __init__(self, root: str | Path) -> None:
         self.root = Path(root)
 
+    def _folder(self, folder: Path) -> Path:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise TopoevalError(f"{folder}: cannot create the folder: {err.strerror or err}") from None
+        return folder
+
     def path(self, kind: str, name: str) -> Path:
-        p = self.root / "cache" / kind / name
-        p.parent.mkdir(parents=True, exist_ok=True)
-        return p
+        return self._folder(self.root / "cache" / kind) / name
 
     def case_path(self, case_id: str) -> Path:
-        p = self.root / "cases" / f"{case_id}.json"
-        p.parent.mkdir(parents=True, exist_ok=True)
-        return p
+        return self._folder(self.root / "cases") / f"{case_id}.json"
 
     def write_json(self, path: Path, obj: Any) -> None:
         atomic_write_text(path, json.dumps(obj, indent=1, default=str) + "\n")
@@ -87,3 +95,20 @@ class Store:
             return json.loads(path.read_text())
         except (OSError, json.JSONDecodeError):
             return None
+
+    def remove_stale_temps(self) -> int:
+        """Delete the temporary files of writes that a kill interrupted (hidden files in the
+        store's folders, and those of the outputs beside them); returns how many."""
+        n = sum(remove_stale_temp(self.root / name) for name in OUTPUTS)
+        for sub in SUBFOLDERS:
+            folder = self.root / sub
+            if not folder.is_dir():
+                continue
+            for p in [*folder.rglob(".*"), *folder.rglob("*.tmp")]:
+                try:
+                    if p.is_file():
+                        p.unlink()
+                        n += 1
+                except OSError:  # a file we cannot remove is reported when its folder is written
+                    pass
+        return n

@@ -9,11 +9,12 @@ import typer
 
 from ._common import console, out, progress
 
-FAILED_EXIT = 2  # the run finished, but some cases failed (see failures.md)
+FAILED_EXIT = 3  # the run finished, but some cases failed (see failures.md)
 
 
 def print_summary(rows, title: str) -> None:
     from rich.table import Table
+    from rich.text import Text
 
     from ..bench.aggregate import TABLE_METRICS
     from ..result import METRICS
@@ -29,7 +30,7 @@ def print_summary(rows, title: str) -> None:
             s = r[m]
             cells.append("-" if s.n == 0 else (f"{s.mean:.2f}±{s.std:.2f}" if m == "components" else f"{s.mean:.3f}±{s.std:.3f}"))
         scenes = f"{r['scenes']}" + (f" ({r['failed']} failed)" if r.get("failed") else "")
-        table.add_row(r["method"], r["condition"], scenes, *cells)
+        table.add_row(Text(r["method"]), Text(r["condition"]), scenes, *cells)  # names are text, not markup
     out.print(table)
 
 
@@ -54,17 +55,20 @@ def register(app: typer.Typer) -> None:
         """Run scenes x mappers x {ground-truth poses, paper noise}: simulate, map, evaluate, tabulate.
 
         Writes summary.{csv,md,tex}, tables/, figures/, failures.md and report.html into --out.
-        Exit code 0 when every case succeeded, 2 when some failed (the others are still reported).
+        Exit code 0 when every case succeeded, 3 when some failed (the others are still reported),
+        1 for a bad setting or an unwritable --out (before any work).
         """
         import time
 
-        from ..bench import make_spec, run_bench, write_outputs
+        from .._io import check_output_dir
+        from ..bench import make_spec, run_bench, summary, write_outputs
         from ..errors import TopoevalError
 
         if backend not in ("local", "dask"):
             raise TopoevalError(f"--backend must be local or dask, got {backend!r}")
         spec = make_spec(quick=quick, scenes=scene, methods=method, conditions=condition, seeds=seed,
                          config_file=config, overrides=set_ or [], max_length_m=max_length, sensor=sensor)
+        check_output_dir(out_dir, "results folder")
         n = len(spec.cases())
         console.print(f"{len(spec.scenes)} scenes x {len(spec.methods)} methods x {len(spec.conditions)} conditions "
                       f"x {len(spec.seeds)} seeds = {n} cases -> {out_dir}")
@@ -79,10 +83,15 @@ def register(app: typer.Typer) -> None:
                 bar.update(tasks[stage], completed=done, total=total)
 
             records = run_bench(spec, out_dir, jobs=jobs, backend=backend, scheduler=scheduler, progress=tell)
-        import json
+        from ..bench.store import Store
 
-        rows = write_outputs(records, out_dir, json.loads((out_dir / "spec.json").read_text()))
-        print_summary(rows, f"topoeval bench ({spec.profile}) — mean ± std over scenes")
+        title = f"topoeval bench ({spec.profile}) — mean ± std over scenes"
+        try:
+            rows = write_outputs(records, out_dir, Store(out_dir).read_json(out_dir / "spec.json"))
+        except TopoevalError:
+            print_summary(summary(records), title)  # what was computed is shown, then the error
+            raise
+        print_summary(rows, title)
         failed = [r for r in records if r["status"] != "ok"]
         out.print(f"{n - len(failed)}/{n} cases ok in {time.perf_counter() - t0:.0f} s; report: {out_dir / 'report.html'}")
         if failed:
