@@ -297,3 +297,22 @@ def test_orebro_episode(tmp_path):
         ep = open_episode(carmen_episode(CARMEN / "orebro-corrected.log.gz", tmp_path / "o.episode", map_resolution=0.1))
     assert len(ep) == 237 and np.all(np.diff(ep.timestamps) > 0)
     assert ep.meta["clock"]["method"] == "messages"
+
+
+def test_cli_prints_the_clock_warning_and_info(tmp_path):
+    import shutil
+    import subprocess
+    import sys
+
+    exe = shutil.which("topoeval") or str(Path(sys.executable).with_name("topoeval"))
+    log = _stream_log(tmp_path / "zero.log", [0] * 12)
+    done = subprocess.run([exe, "episode", "from-carmen", str(log), "-o", str(tmp_path / "z.episode"), "-q"],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "warning:" in done.stderr and "all 12 scan times are 0" in done.stderr
+    info = subprocess.run([exe, "episode", "info", str(tmp_path / "z.episode")], capture_output=True, text=True, timeout=300)
+    assert "re-timed from message order" in info.stdout
+    refused = subprocess.run([exe, "episode", "from-carmen", str(log), "-o", str(tmp_path / "y.episode"), "-q",
+                              "--clock", "log"], capture_output=True, text=True, timeout=300)
+    assert refused.returncode == 1 and "would drop 11 of 12 scans" in refused.stderr
+    assert not (tmp_path / "y.episode").exists()
