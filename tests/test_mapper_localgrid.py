@@ -12,8 +12,8 @@ import pytest
 from topoeval.config import EvalConfig
 from topoeval.maps import FREE, OCCUPIED, OccupancyMap
 from topoeval.mappers import MapperError, get_mapper, run_mapper
-from topoeval.mappers.localgrid_grid import LocalGrid, segment_check
-from topoeval.mappers.localgrid_posegraph import Constraint, between, compose, inverse, optimize
+from topoeval.mappers.localgrid.grid import LocalGrid, segment_check
+from topoeval.mappers.localgrid.pose_graph import Constraint, between, compose, inverse, optimize
 from topoeval.metrics import evaluate
 from topoeval.trajectory import Trajectory
 
@@ -158,7 +158,7 @@ def _track_errors(filt, jumps: bool, seed: int, frames: int = 1500, dt: float = 
 
 
 def test_two_mode_filter_follows_exact_odometry_and_corrects_a_biased_one():
-    from topoeval.mappers.localgrid_track import ModeFilter, PoseFilter
+    from topoeval.mappers.localgrid.tracking import ModeFilter, PoseFilter
 
     def biased():
         return PoseFilter(motion_noise=0.01, turn_noise=0.01, bias_walk_v=0.0025, bias_walk_w=0.005)
@@ -199,8 +199,8 @@ def test_a_corner_between_two_frames_is_bridged():
     """Sparse frames can put the robot round a corner from its location, with no straight clear
     way back: the mapper finds a corner point with a clear way to both, and the graph joins the
     two through it."""
-    from topoeval.mappers.localgrid import _Location
-    from topoeval.mappers.localgrid_graph import build_graph
+    from topoeval.mappers.localgrid.mapper import _Location
+    from topoeval.mappers.localgrid.topology import build_graph
 
     m = get_mapper("localgrid", grid_radius=3.0)
     g = LocalGrid(120, 0.05)

@@ -15,9 +15,9 @@ import math
 
 import numpy as np
 
-from .localgrid_grid import LocalGrid, polar_descriptor
-from .localgrid_match import refine, search, stats
-from .localgrid_posegraph import compose, inverse, transform, wrap
+from .grid import LocalGrid, polar_descriptor
+from .matching import refine, search, stats
+from .pose_graph import compose, inverse, transform, wrap
 
 RINGS, SECTORS = 10, 60
 _NO_PRIOR = np.zeros(3)

@@ -8,7 +8,7 @@ places by appearance alone link through walls (TSGM). This mapper addresses both
 - Each location (vertex) keeps a local log-odds grid of what was seen around it, in its own frame.
   The robot tracks its pose relative to the current location: odometry predicts it, Gauss-Newton
   matching of the frame's obstacle points on the location's distance field corrects it, and a
-  two-mode Kalman filter fuses the two (`localgrid_track`): one mode estimates the odometry's
+  two-mode Kalman filter fuses the two (`tracking`): one mode estimates the odometry's
   speed and turn-rate biases, the other trusts the odometry; the matches tell which holds.
   Drift never accumulates beyond the current location.
 - A new location is made when the robot is `spacing` away from every location it can attach to,
@@ -16,14 +16,14 @@ places by appearance alone link through walls (TSGM). This mapper addresses both
   starts with the latest frames integrated in its own frame (and its predecessor's grid, damped),
   and a pose-graph constraint joins it to its predecessor. Where sparse frames put the robot
   round a corner with no clear way back, a vertex at the corner bridges the two.
-- Before making one, the mapper looks for a known location to return to (`localgrid_loops`):
+- Before making one, the mapper looks for a known location to return to (`loop_closure`):
   candidates inside a gate that grows with the constraint chain between them (the drift they
   may have), ranked by a polar place descriptor, each verified geometrically — enough overlap,
   no obstacles in space the other grid saw free (both ways), no rival pose in the window. An
   accepted match becomes a loop-closure constraint, the pose graph is optimised
-  (`localgrid_posegraph`), and a closure the optimum disagrees with is dropped again. The robot
+  (`pose_graph`), and a closure the optimum disagrees with is dropped again. The robot
   then goes on from the known location instead of duplicating it.
-- Edges (`localgrid_graph`) join locations up to `edge_length` apart, joined by a short
+- Edges (`topology`) join locations up to `edge_length` apart, joined by a short
   constraint chain, whose straight segment keeps `robot_radius` from every occupied cell in both
   ends' grids over space one of them saw free. Free space far from every location gets a vertex
   of its own, owned by the location whose grid saw it.
@@ -42,16 +42,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..graph import TopoGraph
-from .base import Mapper, MapperFrame, check, param
-from .localgrid_graph import build_graph
-from .._raster import integrate_rays
-from .localgrid_grid import LocalGrid, segment_check, thin
-from .localgrid_loops import descriptor, similarity, verify
-from .localgrid_match import distance_field, refine
-from .localgrid_posegraph import Constraint, between, chain_lengths, compose, inverse, optimize, transform, wrap
-from .localgrid_track import ModeFilter, PoseFilter
-from .registry import register_mapper
+from ...graph import TopoGraph
+from ..base import Mapper, MapperFrame, check, param
+from .topology import build_graph
+from ..._raster import integrate_rays
+from .grid import LocalGrid, segment_check, thin
+from .loop_closure import descriptor, similarity, verify
+from .matching import distance_field, refine
+from .pose_graph import Constraint, between, chain_lengths, compose, inverse, optimize, transform, wrap
+from .tracking import ModeFilter, PoseFilter
+from ..registry import register_mapper
 
 
 @dataclass(frozen=True)

@@ -16,9 +16,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ..graph import TopoGraph
-from .localgrid_grid import LocalGrid, clear_from_centre, segment_check
-from .localgrid_posegraph import Constraint, between, chain_lengths, inverse, transform
+from ...graph import TopoGraph
+from .grid import LocalGrid, clear_from_centre, segment_check
+from .pose_graph import Constraint, between, chain_lengths, inverse, transform
 
 _LATTICE = 0.5      # candidate free-space vertices, m apart around each location
 _TAKEN_CELL = 0.25  # raster of space that already has a vertex near it, m

@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from .localgrid_posegraph import between, compose, wrap
+from .pose_graph import between, compose, wrap
 
 
 class PoseFilter:
