@@ -38,6 +38,22 @@ def height_mask(gt_positions: np.ndarray, threshold: float | None, floor_z: floa
     return gt_positions[:, 2] - floor_z <= threshold
 
 
+#: vertices farther than this from the map frame's origin (metres) are refused as corrupt
+MAX_COORDINATE = 1e9
+
+
+def check_coordinates(graph: TopoGraph, gt_positions: np.ndarray) -> None:
+    """Refuse a vertex whose position (given or reconstructed) is not a number or absurdly far."""
+    for what, pos in (("position", graph.positions), ("reconstructed position", gt_positions)):
+        if not len(pos):
+            continue
+        bad = ~np.all(np.isfinite(pos) & (np.abs(pos) <= MAX_COORDINATE), axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise InputError(f"{graph.meta.get('source', 'graph')}: vertex {graph.ids[i]!r} has {what} "
+                             f"{', '.join(f'{v:g}' for v in pos[i])}: not finite or beyond {MAX_COORDINATE:g} m")
+
+
 def evaluate_positions(
     graph: TopoGraph,
     gt_positions: np.ndarray,
@@ -179,6 +195,7 @@ def evaluate(
     gt_pos, mode = reconstruct_positions(graph, gt_trajectory, est_trajectory, mode=cfg.reconstruction,
                                          time_tolerance=cfg.time_tolerance)
     t_rec = time.perf_counter() - t0
+    check_coordinates(graph, gt_pos)
     inside = occupancy_map.contains(gt_pos[:, :2]) if len(gt_pos) else np.zeros(0, bool)
     if not np.all(inside):
         i = int(np.argmax(~inside))

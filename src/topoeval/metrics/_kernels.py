@@ -1,4 +1,4 @@
-"""Compiled grid geometry: exact segment tests, line-of-sight coverage, any-angle visibility graphs.
+"""Compiled grid geometry: exact segment tests, line-of-sight coverage, graph paths.
 
 All kernels work in continuous cell coordinates of the map frame: point (u, v) = (col, row) in
 cells, cell (r, c) covering [c, c + 1) x [r, r + 1). `blocked` is an (H, W) uint8 array (1 = a path
@@ -8,6 +8,8 @@ Free space is the union of the closed free cells, minus "pinch" lattice points w
 cells touch diagonally. A segment is free when every point of it lies in free space: it may run
 along an obstacle's side or touch a single obstacle corner, but never enters an obstacle cell,
 never runs between two blocked cells, and never slips through a diagonal pinch.
+
+The exact any-angle shortest paths on the map are in `_visibility`.
 """
 
 from __future__ import annotations
@@ -33,6 +35,12 @@ def _snap(x):
     if abs(x - k) < EPS:
         return float(k)
     return x
+
+
+@njit(cache=True, inline="always")
+def _near_grid(blocked, x, y):
+    """Is (x, y) within one cell of the grid? False for NaN. Keeps every index below in range."""
+    return -1.0 <= x <= blocked.shape[1] + 1.0 and -1.0 <= y <= blocked.shape[0] + 1.0
 
 
 @njit(cache=True)
@@ -75,6 +83,8 @@ def _piece_blocked(blocked, ax, ay, dx, dy, on_vline, on_hline, t0, t1):
 @njit(cache=True)
 def segment_blocked(blocked, ax, ay, bx, by):
     """True when the segment (ax, ay)-(bx, by) (cell units) leaves free space anywhere."""
+    if not (_near_grid(blocked, ax, ay) and _near_grid(blocked, bx, by)):
+        return True  # an end lies outside the grid (or is not a number): outside is blocked
     ax = _snap(ax)
     ay = _snap(ay)
     bx = _snap(bx)
@@ -157,6 +167,8 @@ def segment_blocked_fast(blocked, clear, ax, ay, bx, by):
     Freedom is pointwise, so a segment is free exactly when all of its pieces are: pieces within a
     disc known to be free (radius `clear`) are skipped, the rest are walked exactly.
     """
+    if not (_near_grid(blocked, ax, ay) and _near_grid(blocked, bx, by)):
+        return True
     dx = bx - ax
     dy = by - ay
     length = math.sqrt(dx * dx + dy * dy)
@@ -250,12 +262,14 @@ def tile_candidates(points, h, w, block, reach):
     # points bucketed by tile (points outside the grid go to the nearest edge tile)
     ptile = np.empty(k, dtype=np.int64)
     for i in range(k):
-        tx = min(max(int(math.floor(points[i, 0] / block)), 0), nbx - 1)
-        ty = min(max(int(math.floor(points[i, 1] / block)), 0), nby - 1)
+        # clipped as floats before the int conversion: any position, even inf or NaN, is safe
+        tx = int(min(max(math.floor(points[i, 0] / block), 0.0), nbx - 1.0)) if points[i, 0] == points[i, 0] else 0
+        ty = int(min(max(math.floor(points[i, 1] / block), 0.0), nby - 1.0)) if points[i, 1] == points[i, 1] else 0
         ptile[i] = ty * nbx + tx
     order = np.argsort(ptile, kind="mergesort")
     start = np.searchsorted(ptile[order], np.arange(nt + 1))
-    span = int(math.ceil(reach / block)) + 1
+    # tiles within reach, at most the whole grid (a radius of 1e20 cells must not overflow)
+    span = int(min(math.ceil(reach / block) + 1.0, float(max(nbx, nby)))) if reach == reach else 0
     r2 = reach * reach
     counts = np.zeros(nt, dtype=np.int64)
     for t in prange(nt):
@@ -301,59 +315,7 @@ def tile_candidates(points, h, w, block, reach):
     return ptr, idx
 
 
-# --- exact any-angle shortest paths -----------------------------------------------------------
-def convex_corners(blocked: np.ndarray, region: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Lattice points where exactly one of the four incident cells is blocked: the only places a
-    shortest path can bend. Returns (C, 2) float coordinates (x, y) and (C,) quadrant codes of the
-    blocked cell (0 SW, 1 SE, 2 NW, 3 NE). With `region`, keep corners touching a region cell."""
-    h, w = blocked.shape
-    pad = np.ones((h + 2, w + 2), dtype=bool)
-    pad[1:-1, 1:-1] = blocked != 0
-    # lattice point (y=j, x=i) has cells SW (j-1, i-1), SE (j-1, i), NW (j, i-1), NE (j, i); in pad +1
-    sw = pad[:-1, :-1]
-    se = pad[:-1, 1:]
-    nw = pad[1:, :-1]
-    ne = pad[1:, 1:]
-    count = sw.astype(np.int8) + se + nw + ne
-    one = count == 1
-    if region is not None:
-        rp = np.zeros((h + 2, w + 2), dtype=bool)
-        rp[1:-1, 1:-1] = region
-        one &= rp[:-1, :-1] | rp[:-1, 1:] | rp[1:, :-1] | rp[1:, 1:]
-    j, i = np.nonzero(one)
-    quad = np.where(sw[j, i], 0, np.where(se[j, i], 1, np.where(nw[j, i], 2, 3))).astype(np.int8)
-    return np.column_stack([i, j]).astype(np.float64), quad
-
-
-@njit(cache=True, inline="always")
-def _tangent(quad, dx, dy):
-    """Does a line with direction (dx, dy) through a corner stay out of its blocked quadrant?"""
-    p = dx * dy
-    if quad == 0 or quad == 3:
-        return p <= 0.0
-    return p >= 0.0
-
-
-@njit(cache=True, parallel=True)
-def corner_visibility(blocked, clear, corners, quad):
-    """Bit-packed upper-triangular visibility among corners, for pairs tangent at both ends."""
-    n = corners.shape[0]
-    nbytes = (n + 7) // 8
-    bits = np.zeros((n, nbytes), dtype=np.uint8)
-    for a in prange(n):
-        ax = corners[a, 0]
-        ay = corners[a, 1]
-        qa = quad[a]
-        for b in range(a + 1, n):
-            dx = corners[b, 0] - ax
-            dy = corners[b, 1] - ay
-            if not _tangent(qa, dx, dy) or not _tangent(quad[b], dx, dy):
-                continue
-            if not segment_blocked_fast(blocked, clear, ax, ay, corners[b, 0], corners[b, 1]):
-                bits[a, b >> 3] |= np.uint8(1 << (b & 7))
-    return bits
-
-
+# --- graph paths -------------------------------------------------------------------------------
 @njit(cache=True)
 def _heap_push(hk, hv, size, key, val):
     i = size
@@ -390,80 +352,6 @@ def _heap_pop(hk, hv, size):
         hv[m], hv[i] = hv[i], hv[m]
         i = m
     return key, val, size
-
-
-@njit(cache=True, parallel=True)
-def pair_shortest_paths(blocked, clear, corners, quad, indptr, indices, weights, starts, goals):
-    """Exact any-angle shortest path length for each (start, goal) pair (cell units; inf if none).
-
-    A* on the reduced visibility graph (CSR: indptr, indices, weights) of the convex corners. The
-    start is joined lazily to the corners it sees, in increasing order of |s-c| + |c-g| (the least
-    cost of a path through c), and only while that is below the best path found; whether a corner
-    sees the goal is tested when the corner is settled.
-    """
-    n = corners.shape[0]
-    m = starts.shape[0]
-    out = np.full(m, np.inf)
-    for i in prange(m):
-        sx, sy = starts[i, 0], starts[i, 1]
-        gx, gy = goals[i, 0], goals[i, 1]
-        if not segment_blocked_fast(blocked, clear, sx, sy, gx, gy):
-            out[i] = math.sqrt((gx - sx) ** 2 + (gy - sy) ** 2)
-            continue
-        if n == 0:
-            continue
-        ds = np.empty(n)
-        hg = np.empty(n)
-        for c in range(n):
-            ds[c] = math.sqrt((sx - corners[c, 0]) ** 2 + (sy - corners[c, 1]) ** 2)
-            hg[c] = math.sqrt((gx - corners[c, 0]) ** 2 + (gy - corners[c, 1]) ** 2)
-        order = np.argsort(ds + hg)
-        nxt = 0  # next start candidate in `order`
-        dist = np.full(n, np.inf)
-        done = np.zeros(n, dtype=np.bool_)
-        cap = indices.shape[0] + n + 1
-        hk = np.empty(cap, dtype=np.float64)
-        hv = np.empty(cap, dtype=np.int64)
-        size = 0
-        best = np.inf
-        while True:
-            top = hk[0] if size > 0 else np.inf
-            # join the start to candidates that could come before the heap's top
-            while nxt < n:
-                c = order[nxt]
-                f = ds[c] + hg[c]
-                if f > top or f >= best:
-                    break
-                nxt += 1
-                if not _tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]):
-                    continue
-                if ds[c] < dist[c] and not segment_blocked_fast(blocked, clear, sx, sy, corners[c, 0], corners[c, 1]):
-                    dist[c] = ds[c]
-                    size = _heap_push(hk, hv, size, f, c)
-                    top = hk[0]
-            if size == 0:
-                break
-            f, c, size = _heap_pop(hk, hv, size)
-            if f >= best:
-                break
-            if done[c]:
-                continue
-            done[c] = True
-            dc = dist[c]
-            cx, cy = corners[c, 0], corners[c, 1]
-            if dc + hg[c] < best and _tangent(quad[c], gx - cx, gy - cy):
-                if not segment_blocked_fast(blocked, clear, cx, cy, gx, gy):
-                    best = dc + hg[c]
-            for e in range(indptr[c], indptr[c + 1]):
-                nb = indices[e]
-                if done[nb]:
-                    continue
-                nd = dc + weights[e]
-                if nd < dist[nb]:
-                    dist[nb] = nd
-                    size = _heap_push(hk, hv, size, nd + hg[nb], nb)
-        out[i] = best
-    return out
 
 
 @njit(cache=True, parallel=True)

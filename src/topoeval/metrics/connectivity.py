@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
@@ -59,9 +61,10 @@ def coverage_mask(world: GridWorld, viewpoints: np.ndarray, region_mask: np.ndar
     if len(viewpoints) == 0 or not region_mask.any():
         return np.zeros(region_mask.shape, bool)
     pts = world.to_cells(viewpoints)
-    radius = radius_m / world.map.resolution
     block = 16
     h, w = region_mask.shape
+    # no cell is farther than the grid's diagonal from a viewpoint that can see it
+    radius = min(radius_m / world.map.resolution, math.hypot(h, w) + 2.0)
     # every viewpoint within the radius of some cell of a tile, nearest to the tile's centre first
     ptr, idx = k.tile_candidates(pts, h, w, block, radius + block * 0.7072)
     return k.coverage_blocks(world.raw_blocked, world.raw_clear, np.ascontiguousarray(region_mask), pts, radius,

@@ -10,6 +10,7 @@ from scipy import ndimage, sparse
 
 from ..maps import OccupancyMap
 from . import _kernels as k
+from . import _visibility as v
 
 # 4-connectivity: free regions never connect through a diagonal pinch
 _FOUR = ndimage.generate_binary_structure(2, 1)
@@ -86,30 +87,41 @@ class GridWorld:
 
     # --- exact shortest paths ---------------------------------------------------------------
     def visibility_graph(self, region: int | None = None):
-        """Convex corners (C, 2) in cells, their quadrants, and the reduced visibility graph (CSR)."""
+        """Convex corners (C, 2) in cells, their quadrants, what their scans read, and the
+        visibility graph among them (CSR), for the corners touching `region` (all with None)."""
         key = ("vis", region)
         if key not in self._cache:
             mask = None if region is None else self.regions[0] == region
-            corners, quad = k.convex_corners(self.blocked, mask)
+            corners, quad = v.convex_corners(self.blocked, mask)
+            idx = v.scan_index(self.blocked, corners)
             n = len(corners)
             if n:
-                bits = k.corner_visibility(self.blocked, self.clear, corners, quad)
-                vis = np.unpackbits(bits, axis=1, count=n, bitorder="little").astype(bool)
-                a, b = np.nonzero(vis)
+                cap = 32
+                nb, count = v.corner_neighbours(self.blocked, self.clear, idx, corners, quad, cap)
+                keep = np.arange(cap)[None, :] < np.minimum(count, cap)[:, None]
+                a = np.repeat(np.arange(n), np.minimum(count, cap))
+                b = nb[keep].astype(np.int64)
+                over = np.flatnonzero(count > cap)
+                if len(over):
+                    extra = [v.corner_neighbours_of(self.blocked, self.clear, idx, corners, quad, int(i), int(count[i]))
+                             for i in over]
+                    a = np.r_[a[~np.isin(a, over)], np.repeat(over, count[over])]
+                    b = np.r_[b[~np.isin(np.repeat(np.arange(n), np.minimum(count, cap)), over)],
+                              np.concatenate(extra).astype(np.int64)]
                 w = np.hypot(*(corners[a] - corners[b]).T)
                 m = sparse.coo_matrix((np.r_[w, w], (np.r_[a, b], np.r_[b, a])), shape=(n, n)).tocsr()
                 m.sort_indices()
                 csr = (m.indptr.astype(np.int64), m.indices.astype(np.int64), m.data.astype(np.float64))
             else:
                 csr = (np.zeros(1, np.int64), np.zeros(0, np.int64), np.zeros(0))
-            self._cache[key] = (corners, quad, csr)
+            self._cache[key] = (corners, quad, idx, csr)
         return self._cache[key]
 
     def shortest_path_lengths(self, starts: np.ndarray, goals: np.ndarray, region: int | None = None) -> np.ndarray:
         """Exact any-angle shortest obstacle-free path lengths (metres; inf when none) between world points."""
         if len(starts) == 0:
             return np.zeros(0)
-        corners, quad, (indptr, indices, weights) = self.visibility_graph(region)
-        d = k.pair_shortest_paths(self.blocked, self.clear, corners, quad, indptr, indices, weights,
+        corners, quad, idx, (indptr, indices, weights) = self.visibility_graph(region)
+        d = v.pair_shortest_paths(self.blocked, self.clear, idx, corners, quad, indptr, indices, weights,
                                   self.to_cells(starts), self.to_cells(goals))
         return d * self.map.resolution

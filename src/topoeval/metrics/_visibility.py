@@ -1,0 +1,509 @@
+"""Exact any-angle shortest paths on the grid: a visibility graph of convex corners, built by scans.
+
+A shortest path among grid obstacles bends only at convex corners (lattice points with exactly one
+blocked incident cell), and only where it is taut: its segments on both sides stay out of the
+corner's blocked quadrant. The visibility graph keeps an edge between two corners when their
+segment is free and tangent at both ends (`_tangent`).
+
+Testing every pair of corners costs O(C^2) segment tests, and boundary noise (jagged walls,
+speckle) multiplies C. Instead each corner finds its candidate neighbours with a shadow-casting
+scan (`scan_candidates`): it sweeps the lattice columns outward in four 90-degree cones and drops
+the open cone of directions shadowed by every run of blocked cells met. The scan never drops a
+visible point (it removes only open shadow cones, shrunk by a tolerance), so it returns a superset
+of the visible corners; each candidate is then confirmed with the exact segment test of `_kernels`.
+The graph is therefore the same as the all-pairs one, at a cost proportional to what each corner
+can see.
+
+Coordinates are continuous cell coordinates (x = col, y = row), as in `_kernels`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ._kernels import _cell_blocked, _heap_pop, _heap_push, segment_blocked, segment_blocked_fast
+
+_SLOPE_EPS = 1e-9  # shadow cones shrink by this (slope units): the scan errs on the visible side
+_ROW_EPS = 1e-7  # lattice points within this many cells of a visible ray are candidates
+_MARGIN = 1e-6  # slope margin inside a visible interval that no blocked cell's edge can be within
+_INF = np.inf
+
+
+def convex_corners(blocked: np.ndarray, region: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Lattice points where exactly one of the four incident cells is blocked: the only places a
+    shortest path can bend. Returns (C, 2) float coordinates (x, y) and (C,) quadrant codes of the
+    blocked cell (0 SW, 1 SE, 2 NW, 3 NE). With `region`, keep corners touching a region cell."""
+    h, w = blocked.shape
+    pad = np.ones((h + 2, w + 2), dtype=bool)
+    pad[1:-1, 1:-1] = blocked != 0
+    # lattice point (y=j, x=i) has cells SW (j-1, i-1), SE (j-1, i), NW (j, i-1), NE (j, i); in pad +1
+    sw = pad[:-1, :-1]
+    se = pad[:-1, 1:]
+    nw = pad[1:, :-1]
+    ne = pad[1:, 1:]
+    count = sw.astype(np.int8) + se + nw + ne
+    one = count == 1
+    if region is not None:
+        rp = np.zeros((h + 2, w + 2), dtype=bool)
+        rp[1:-1, 1:-1] = region
+        one &= rp[:-1, :-1] | rp[:-1, 1:] | rp[1:, :-1] | rp[1:, 1:]
+    j, i = np.nonzero(one)
+    quad = np.where(sw[j, i], 0, np.where(se[j, i], 1, np.where(nw[j, i], 2, 3))).astype(np.int8)
+    return np.column_stack([i, j]).astype(np.float64), quad
+
+
+def _runs(blocked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each cell (r, s) of an (L, S) grid, the first r' >= r in its column s that is blocked,
+    and the first that is free (L when none): (L + 1, S) int32 each, row L all L."""
+    n = blocked.shape[0]
+    idx = np.arange(n, dtype=np.int32)[:, None]
+    out = []
+    for want in (True, False):
+        at = np.where((blocked != 0) == want, idx, np.int32(n))
+        nxt = np.minimum.accumulate(at[::-1], axis=0)[::-1]
+        out.append(np.ascontiguousarray(np.vstack([nxt, np.full((1, blocked.shape[1]), n, np.int32)]).astype(np.int32)))
+    return out[0], out[1]
+
+
+def scan_index(blocked: np.ndarray, corners: np.ndarray) -> tuple:
+    """What the scans read: blocked runs along the columns and along the rows, and the corners on
+    each lattice column (sorted by y) and each lattice row (sorted by x), as CSR."""
+    h, w = blocked.shape
+    nbc, frc = _runs(blocked)
+    nbr, frr = _runs(np.ascontiguousarray(blocked.T))
+    x = corners[:, 0].astype(np.int64)
+    y = corners[:, 1].astype(np.int64)
+    by_col = np.lexsort((y, x))
+    by_row = np.lexsort((x, y))
+    cptr = np.searchsorted(x[by_col], np.arange(w + 2)).astype(np.int64)
+    rptr = np.searchsorted(y[by_row], np.arange(h + 2)).astype(np.int64)
+    return (nbc, frc, cptr, np.ascontiguousarray(y[by_col]), by_col.astype(np.int64),
+            nbr, frr, rptr, np.ascontiguousarray(x[by_row]), by_row.astype(np.int64))
+
+
+@njit(cache=True, inline="always")
+def _taut(quad, ix, iy, ox, oy):
+    """Does a path coming in along (ix, iy) and going on along (ox, oy) bend round the corner's
+    blocked quadrant (or go straight on)? Any other bend can be cut short, so is never shortest."""
+    qx = -1.0 if quad == 0 or quad == 2 else 1.0
+    qy = -1.0 if quad <= 1 else 1.0
+    return (ix * oy - iy * ox) * (ix * qy - iy * qx) >= 0.0
+
+
+@njit(cache=True, inline="always")
+def _tangent(quad, dx, dy):
+    """Does a line with direction (dx, dy) through a corner stay out of its blocked quadrant?"""
+    p = dx * dy
+    if quad == 0 or quad == 3:
+        return p <= 0.0
+    return p >= 0.0
+
+
+# --- the shadow-casting scan ------------------------------------------------------------------
+# Cone o has its own coordinates (a, b): a grows outward, b runs across, slope db/da in [-1, 1].
+# 0 east (x = a, y = b), 1 west (x = -a, y = b), 2 north (y = a, x = b), 3 south (y = -a, x = b).
+# Strip ca (cells between lattice lines ca and ca + 1) is grid column ca (cone 0), -ca - 1 (1),
+# grid row ca (2) or -ca - 1 (3); cones 0 and 1 read the column runs of `scan_index`, 2 and 3 the
+# row runs.
+@njit(cache=True, inline="always")
+def _strip(o, ca):
+    if o == 0 or o == 2:
+        return ca
+    return -ca - 1
+
+
+@njit(cache=True, inline="always")
+def _line(o, a):
+    if o == 0 or o == 2:
+        return a
+    return -a
+
+
+@njit(cache=True, inline="always")
+def _next_blocked(nb, s, r):
+    """First cell at or after r along strip s that is blocked (everything outside the grid is)."""
+    if r < 0 or r >= nb.shape[0] - 1:
+        return r
+    return nb[r, s]
+
+
+@njit(cache=True, inline="always")
+def _run_end(fr, s, r, cap):
+    """End (exclusive) of the run of blocked cells starting at r along strip s; runs that leave
+    the grid are cut at max(cap, length)."""
+    n = fr.shape[0] - 1
+    if r >= n:
+        return max(cap, n)
+    e = fr[max(r, 0), s]
+    return max(cap, n) if e >= n else e
+
+
+@njit(cache=True, inline="always")
+def _slope(da, db):
+    """Slope of the direction (da, db) with da >= 0; +-inf straight across."""
+    if da > 0.0:
+        return db / da
+    return _INF if db > 0.0 else -_INF
+
+
+@njit(cache=True)
+def _grow(buf, n):
+    out = np.empty(max(16, 2 * buf.shape[0]), buf.dtype)
+    out[:n] = buf[:n]
+    return out
+
+
+@njit(cache=True, inline="always")
+def _lower_bound(vals, lo, hi, x):
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if vals[mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
+    """Append to `out` the corners whose direction from p = (pa, pb) (cone coordinates) has a
+    slope in [lo0, hi0] and that no run of blocked cells shadows. Returns (out, sure, n_out).
+
+    sure[j] is set when the corner's ray keeps clear, by a margin, of every blocked cell before
+    the last strip: then only the segment's piece in that strip needs the exact test."""
+    if o < 2:
+        nb, fr, ptr, bval, ids = idx[0], idx[1], idx[2], idx[3], idx[4]
+    else:
+        nb, fr, ptr, bval, ids = idx[5], idx[6], idx[7], idx[8], idx[9]
+    if lo0 > hi0:
+        return out, sure, n_out
+    n_strips = nb.shape[1]
+    lo = np.empty(64)
+    hi = np.empty(64)
+    nlo = np.empty(64)
+    nhi = np.empty(64)
+    lo[0] = lo0
+    hi[0] = hi0
+    k = 1
+    nlo[0] = lo0
+    nhi[0] = hi0
+    ko = 1  # intervals before the last strip (in nlo, nhi after the swap)
+    c = int(math.floor(pa))
+    x0 = pa
+    while k > 0:
+        s = _strip(o, c)
+        if s < 0 or s >= n_strips:
+            break  # outside the grid: all blocked
+        # the strip of cells c, from x0 to c + 1: each run of blocked cells shadows a cone beyond it
+        x1 = c + 1.0
+        d0 = x0 - pa
+        d1 = x1 - pa
+        nk = 0
+        for i in range(k):
+            l = lo[i]
+            u = hi[i]
+            r = int(math.floor(pb + min(l * d0, l * d1))) - 1
+            r1 = int(math.floor(pb + max(u * d0, u * d1))) + 1
+            cur = l
+            while cur <= u:
+                r = _next_blocked(nb, s, r)
+                if r > r1:
+                    break
+                r0 = float(r)
+                r = _run_end(fr, s, r, r1 + 1)
+                top = float(r)
+                # the open rectangle [x0, x1] x [r0, top] is blocked: it shadows the open cone (a, b)
+                if d0 == 0.0 and r0 < pb < top:  # p on its near side: every direction
+                    a = -_INF
+                    b = _INF
+                else:
+                    a = min(_slope(d1, r0 - pb), _slope(d1, top - pb))
+                    b = max(_slope(d1, r0 - pb), _slope(d1, top - pb))
+                    if d0 > 0.0 or r0 != pb:
+                        sl = _slope(d0, r0 - pb)
+                        a = min(a, sl)
+                        b = max(b, sl)
+                    if d0 > 0.0 or top != pb:
+                        sl = _slope(d0, top - pb)
+                        a = min(a, sl)
+                        b = max(b, sl)
+                a += _SLOPE_EPS
+                b -= _SLOPE_EPS
+                if a >= b:
+                    continue
+                if a > u:
+                    break
+                if a >= cur:
+                    if nk == nlo.shape[0]:
+                        nlo = _grow(nlo, nk)
+                        nhi = _grow(nhi, nk)
+                    nlo[nk] = cur
+                    nhi[nk] = a
+                    nk += 1
+                if b > cur:
+                    cur = b
+            if cur <= u:
+                if nk == nlo.shape[0]:
+                    nlo = _grow(nlo, nk)
+                    nhi = _grow(nhi, nk)
+                nlo[nk] = cur
+                nhi[nk] = u
+                nk += 1
+        lo, nlo = nlo, lo
+        hi, nhi = nhi, hi
+        ko = k
+        k = nk
+        # the corners on the next lattice line that are still in view
+        c += 1
+        x0 = float(c)
+        line = _line(o, c)
+        if line < 0 or line > n_strips:
+            break
+        p0 = ptr[line]
+        p1 = ptr[line + 1]
+        if p0 == p1:
+            continue
+        d = c - pa
+        for i in range(k):
+            b0 = int(math.ceil(pb + lo[i] * d - _ROW_EPS))
+            b1 = int(math.floor(pb + hi[i] * d + _ROW_EPS))
+            if b1 < b0:
+                continue
+            j = _lower_bound(bval, p0, p1, b0)
+            while j < p1 and bval[j] <= b1:
+                cj = ids[j]
+                sl = (bval[j] - pb) / d
+                j += 1
+                if stamp[cj] == tag:
+                    continue
+                stamp[cj] = tag
+                if n_out == out.shape[0]:
+                    out = _grow(out, n_out)
+                    sure = _grow(sure, n_out)
+                out[n_out] = cj
+                # the interval holding the slope before the last strip, and the margins to its ends
+                m = _lower_bound(nhi, 0, ko, sl)
+                sure[n_out] = m < ko and nlo[m] + _MARGIN < sl and sl + _MARGIN < nhi[m] and c - 1 > pa
+                n_out += 1
+    return out, sure, n_out
+
+
+@njit(cache=True)
+def scan_candidates(idx, px, py, quad, stamp, tag):
+    """Corners possibly visible from point (px, py): a superset of those joined to it by a free
+    segment. With quad >= 0 (p is a corner with that blocked quadrant) only directions tangent at
+    p are scanned. `stamp` (C,) int64 marks corners already listed in scan `tag`; `idx` is
+    `scan_index`."""
+    out = np.empty(64, np.int64)
+    sure = np.empty(64, np.bool_)
+    n = 0
+    if not (0.0 <= px <= idx[0].shape[1] and 0.0 <= py <= idx[5].shape[1]):
+        return out[:0], sure[:0]  # outside the grid (or not a number): nothing is in view
+    for o in range(4):
+        if o == 0:
+            pa, pb = px, py
+        elif o == 1:
+            pa, pb = -px, py
+        elif o == 2:
+            pa, pb = py, px
+        else:
+            pa, pb = -py, px
+        lo, hi = -1.0 - _SLOPE_EPS, 1.0 + _SLOPE_EPS
+        if quad >= 0:
+            # in cones 0 and 2 the slope has the sign of dx * dy, in cones 1 and 3 the opposite
+            if (quad == 0 or quad == 3) == (o == 0 or o == 2):
+                hi = 0.0  # dx * dy <= 0
+            else:
+                lo = 0.0
+        out, sure, n = _scan_cone(idx, o, pa, pb, lo, hi, out, sure, n, stamp, tag)
+    return out[:n], sure[:n]
+
+
+@njit(cache=True)
+def _visible(blocked, clear, ax, ay, bx, by, sure):
+    """Exact: is the segment a-b free? With `sure` (from a's scan), only its piece within one cell
+    of b along the scan's axis can meet a blocked cell."""
+    if not sure:
+        return not segment_blocked_fast(blocked, clear, ax, ay, bx, by)
+    dx = bx - ax
+    dy = by - ay
+    t = 1.0 - 1.0 / max(abs(dx), abs(dy))
+    return not segment_blocked(blocked, ax + t * dx, ay + t * dy, bx, by)
+
+
+# --- the visibility graph -----------------------------------------------------------------------
+@njit(cache=True, parallel=True)
+def corner_visibility_all_pairs(blocked, clear, corners, quad):
+    """Bit-packed upper-triangular visibility among corners, for pairs tangent at both ends, by
+    testing every pair: O(C^2), kept as the check of `corner_neighbours`."""
+    n = corners.shape[0]
+    nbytes = (n + 7) // 8
+    bits = np.zeros((n, nbytes), dtype=np.uint8)
+    for a in prange(n):
+        ax = corners[a, 0]
+        ay = corners[a, 1]
+        qa = quad[a]
+        for b in range(a + 1, n):
+            dx = corners[b, 0] - ax
+            dy = corners[b, 1] - ay
+            if not _tangent(qa, dx, dy) or not _tangent(quad[b], dx, dy):
+                continue
+            if not segment_blocked_fast(blocked, clear, ax, ay, corners[b, 0], corners[b, 1]):
+                bits[a, b >> 3] |= np.uint8(1 << (b & 7))
+    return bits
+
+
+@njit(cache=True, parallel=True)
+def corner_neighbours(blocked, clear, idx, corners, quad, cap):
+    """For each corner a, the corners b > a it sees with a segment tangent at both ends.
+
+    Returns (nb, count): nb (C, cap) int32 holds the first `cap` of them, count (C,) the number of
+    them; rows with count > cap are to be redone by `corner_neighbours_of` with more room.
+    """
+    n = corners.shape[0]
+    nb = np.empty((n, cap), np.int32)
+    count = np.zeros(n, np.int64)
+    chunks = min(n, 256)
+    for t in prange(chunks):
+        stamp = np.zeros(n, np.int64)
+        for a in range(t, n, chunks):
+            ax = corners[a, 0]
+            ay = corners[a, 1]
+            cands, sure = scan_candidates(idx, ax, ay, quad[a], stamp, a + 1)
+            m = 0
+            for j in range(cands.shape[0]):
+                b = cands[j]
+                if b <= a:
+                    continue
+                dx = corners[b, 0] - ax
+                dy = corners[b, 1] - ay
+                if not _tangent(quad[b], dx, dy) or not _tangent(quad[a], dx, dy):
+                    continue
+                if _visible(blocked, clear, ax, ay, corners[b, 0], corners[b, 1], sure[j]):
+                    if m < cap:
+                        nb[a, m] = b
+                    m += 1
+            count[a] = m
+    return nb, count
+
+
+@njit(cache=True)
+def corner_neighbours_of(blocked, clear, idx, corners, quad, a, m):
+    """The `m` neighbours of corner a that `corner_neighbours` counted (same rule, full list)."""
+    stamp = np.zeros(corners.shape[0], np.int64)
+    ax = corners[a, 0]
+    ay = corners[a, 1]
+    cands, sure = scan_candidates(idx, ax, ay, quad[a], stamp, 1)
+    out = np.empty(m, np.int32)
+    k = 0
+    for j in range(cands.shape[0]):
+        b = cands[j]
+        if b <= a:
+            continue
+        dx = corners[b, 0] - ax
+        dy = corners[b, 1] - ay
+        if not _tangent(quad[b], dx, dy) or not _tangent(quad[a], dx, dy):
+            continue
+        if _visible(blocked, clear, ax, ay, corners[b, 0], corners[b, 1], sure[j]):
+            out[k] = b
+            k += 1
+    return out[:k]
+
+
+@njit(cache=True, parallel=True)
+def pair_shortest_paths(blocked, clear, idx, corners, quad, indptr, indices, weights, starts, goals):
+    """Exact any-angle shortest path length for each (start, goal) pair (cell units; inf if none).
+
+    A* on the visibility graph (CSR: indptr, indices, weights) of the convex corners, going on
+    from a corner only along edges that keep the path taut there (`_taut`). The start is joined lazily to the corners its scan lists, in increasing order of |s-c| + |c-g| (the least
+    cost of a path through c), and only while that is below the best path found; whether a corner
+    sees the goal is tested when the corner is settled, and only for corners the goal's scan lists.
+    """
+    n = corners.shape[0]
+    m = starts.shape[0]
+    out = np.full(m, np.inf)
+    for i in prange(m):
+        sx, sy = starts[i, 0], starts[i, 1]
+        gx, gy = goals[i, 0], goals[i, 1]
+        if not segment_blocked_fast(blocked, clear, sx, sy, gx, gy):
+            out[i] = math.sqrt((gx - sx) ** 2 + (gy - sy) ** 2)
+            continue
+        if n == 0:
+            continue
+        stamp = np.zeros(n, np.int64)
+        cand_s, sure_s = scan_candidates(idx, sx, sy, -1, stamp, 1)
+        cand_g, sure_g = scan_candidates(idx, gx, gy, -1, stamp, 2)
+        if cand_s.shape[0] == 0 or cand_g.shape[0] == 0:
+            continue
+        # stamp 2 marks the goal's candidates, 3 those its scan is sure about
+        for j in range(cand_g.shape[0]):
+            stamp[cand_g[j]] = 3 if sure_g[j] else 2
+        hg = np.empty(n)
+        for c in range(n):
+            hg[c] = math.sqrt((gx - corners[c, 0]) ** 2 + (gy - corners[c, 1]) ** 2)
+        ns = cand_s.shape[0]
+        ds = np.empty(ns)
+        fs = np.empty(ns)
+        for j in range(ns):
+            c = cand_s[j]
+            ds[j] = math.sqrt((sx - corners[c, 0]) ** 2 + (sy - corners[c, 1]) ** 2)
+            fs[j] = ds[j] + hg[c]
+        order = np.argsort(fs)
+        nxt = 0  # next start candidate in `order`
+        dist = np.full(n, np.inf)
+        pred = np.full(n, -1, np.int64)  # -1: the start
+        done = np.zeros(n, dtype=np.bool_)
+        cap = indices.shape[0] + ns + 1
+        hk = np.empty(cap, dtype=np.float64)
+        hv = np.empty(cap, dtype=np.int64)
+        size = 0
+        best = np.inf
+        while True:
+            top = hk[0] if size > 0 else np.inf
+            # join the start to candidates that could come before the heap's top
+            while nxt < ns:
+                j = order[nxt]
+                c = cand_s[j]
+                f = fs[j]
+                if f > top or f >= best:
+                    break
+                nxt += 1
+                if not _tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]):
+                    continue
+                if ds[j] < dist[c] and _visible(blocked, clear, sx, sy, corners[c, 0], corners[c, 1], sure_s[j]):
+                    dist[c] = ds[j]
+                    pred[c] = -1
+                    size = _heap_push(hk, hv, size, f, c)
+                    top = hk[0]
+            if size == 0:
+                break
+            f, c, size = _heap_pop(hk, hv, size)
+            if f >= best:
+                break
+            if done[c]:
+                continue
+            done[c] = True
+            dc = dist[c]
+            cx, cy = corners[c, 0], corners[c, 1]
+            p = pred[c]
+            ix = cx - (sx if p < 0 else corners[p, 0])
+            iy = cy - (sy if p < 0 else corners[p, 1])
+            qc = quad[c]
+            if stamp[c] >= 2 and dc + hg[c] < best and _tangent(qc, gx - cx, gy - cy) \
+                    and _taut(qc, ix, iy, gx - cx, gy - cy):
+                if _visible(blocked, clear, gx, gy, cx, cy, stamp[c] == 3):
+                    best = dc + hg[c]
+            for e in range(indptr[c], indptr[c + 1]):
+                nb = indices[e]
+                if done[nb]:
+                    continue
+                nd = dc + weights[e]
+                if nd < dist[nb] and _taut(qc, ix, iy, corners[nb, 0] - cx, corners[nb, 1] - cy):
+                    dist[nb] = nd
+                    pred[nb] = c
+                    size = _heap_push(hk, hv, size, nd + hg[nb], nb)
+        out[i] = best
+    return out
