@@ -240,3 +240,131 @@ def test_compare_into_a_read_only_folder(crumbs_graph, read_only):
     proc = topoeval("compare", run, "--out", read_only / "existing")
     assert proc.returncode == 1
     one_error_line(proc, str(read_only / "existing"))
+
+
+# --- item: a hostile machine ------------------------------------------------------------------------
+SCENES2 = ["apartment-1", "apartment-2"]
+
+
+def start_xs():
+    from topoeval.scenes import get_scene, scene_trajectory
+
+    return {s: scene_trajectory(get_scene(s), seed=0).positions[0, 0] for s in SCENES2}
+
+
+def test_a_killed_worker_fails_its_case_only(tmp_path):
+    xs = start_xs()
+    doomed = min(xs, key=xs.get)
+    cfg = tmp_path / "bench.yaml"
+    cfg.write_text(f"method_params:\n  bench_plugins:Killer: {{kill_if_start_x_below: {sum(xs.values()) / 2}}}\n")
+    out = tmp_path / "r"
+    proc = topoeval("bench", "--out", out, "--config", cfg, "--scene", SCENES2[0], "--scene", SCENES2[1],
+                    "--condition", "gt", "--sensor", "lidar", "--max-length", "6", "--set", "nav_pairs=60",
+                    "--method", "bench_plugins:Killer", "--method", CRUMBS, "--jobs", "2")
+    assert proc.returncode == 3, proc.stderr
+    assert "Traceback" not in proc.stderr + proc.stdout
+    recs = {(r["scene"], r["method"]): r for r in records(out)}
+    assert len(recs) == 4
+    dead = recs[(doomed, "bench_plugins:Killer")]
+    assert dead["status"] == "failed" and dead["stage"] == "worker" and "worker process" in dead["error"]
+    assert all(r["status"] == "ok" for k, r in recs.items() if k != (doomed, "bench_plugins:Killer")), recs
+    assert "3/4 cases ok" in proc.stdout and "worker process" in (out / "failures.md").read_text()
+    assert (out / "report.html").exists()
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 3 MB tmpfs; skipped where mounting is not allowed."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=3m", "tmpfs", str(disk)], capture_output=True).returncode:
+        pytest.skip("cannot mount a tmpfs here (not root, or no mount permission)")
+    try:
+        yield disk
+    finally:
+        subprocess.run(["umount", str(disk)], capture_output=True)
+
+
+def test_a_full_disk_stops_with_one_line_and_resumes(small_disk):
+    out, filler = small_disk / "r", small_disk / "filler"
+    cfg = small_disk.parent / "bench.yaml"
+    cfg.write_text(f"method_params:\n  bench_plugins:Filler: {{fill: '{filler}'}}\n")
+    args = ["bench", "--out", out, "--config", cfg, *CLI_TINY, "--method", CRUMBS, "--method", "bench_plugins:Filler"]
+    proc = topoeval(*args)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr + proc.stdout
+    errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("error: ")]
+    assert len(errors) == 1 and "No space left on device" in errors[0] and str(out) in errors[0], proc.stderr
+    assert proc.stderr.strip().splitlines()[-1] == errors[0]
+    for p in (out / "cases").glob("*.json"):  # what was written is whole
+        json.loads(p.read_text())
+    filler.unlink()  # space again: the rerun finishes, reusing what was stored
+    proc = topoeval(*args)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert [r["status"] for r in records(out)] == ["ok", "ok"]
+    assert not [p for p in out.rglob(".*") if p.is_file()]
+
+
+def test_stale_temporary_files_are_removed_on_resume(crumbs_graph):
+    run = crumbs_graph.parents[2]
+    (ep,) = (run / "cache" / "episodes").glob("*.episode")
+    stale = [ep.parent / f".{ep.name}.a1b2c3.tmp", run / "cases" / ".x.json.q9.tmp", run / ".summary.csv.zz.tmp",
+             run / "figures" / "overlays" / "old.png.tmp", run / "cache" / "overlays" / ".y.png.k2.png"]
+    for p in stale:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_bytes(b"half")
+    bench_api(run, [CRUMBS])
+    assert not [p for p in stale if p.exists()]
+    assert ep.exists()
+
+
+def test_written_files_honour_the_umask(tmp_path):
+    old = os.umask(0o022)
+    try:
+        bench_api(tmp_path / "r", [CRUMBS])
+    finally:
+        os.umask(old)
+    modes = {str(p.relative_to(tmp_path)): oct(p.stat().st_mode & 0o777) for p in (tmp_path / "r").rglob("*")
+             if p.is_file()}
+    assert modes and set(modes.values()) == {"0o644"}, modes
+
+
+# --- item: names that break output formats -------------------------------------------------------
+NASTY = 'm $\\sqrt$ "q", & <b>x</b> {_^#%~} [/x]'
+
+
+def test_names_with_special_characters_survive_every_output(crumbs_graph, tmp_path):
+    method = user_graphs(tmp_path / NASTY, crumbs_graph)
+    out = tmp_path / "r"
+    proc = topoeval("bench", "--out", out, *CLI_TINY, "--method", method)
+    assert proc.returncode == 0, proc.stdout + proc.stderr  # the overlay's title drew the '$' as it is
+    (rec,) = records(out)
+    assert rec["status"] == "ok" and (out / "figures" / "overlays" / f"{rec['case']}.png").exists()
+    rows = list(csv.DictReader(io.StringIO((out / "summary.csv").read_text())))
+    assert [r["method"] for r in rows] == [method]
+    cols = next(csv.reader(io.StringIO((out / "tables" / "success.csv").read_text())))
+    assert cols == ["scene", f"{method} (gt)"]
+    tex = (out / "summary.tex").read_text()
+    assert r"m \$\textbackslash{}sqrt\$ " in tex and r"\{\_\^{}\#\%\textasciitilde{}\}" in tex and "<b>" in tex
+    for name in ("summary.md", "tables/success.md"):
+        text = (out / name).read_text()
+        assert "<b>" not in text and "&lt;b&gt;x&lt;/b&gt;" in text and "\\[/x\\]" in text
+    assert "<b>x" not in (out / "report.html").read_text()
+    proc = topoeval("compare", out, out, "--label", "a$b", "--label", "c", "--out", tmp_path / "cmp")
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "cmp" / "compare.png").stat().st_size > 1000
+
+
+def test_compare_refuses_a_broken_record(crumbs_graph, tmp_path, capsys):
+    import shutil
+
+    from topoeval.cli import main
+
+    run = tmp_path / "run"
+    shutil.copytree(crumbs_graph.parents[2] / "cases", run / "cases")
+    (case,) = (run / "cases").glob("*.json")
+    for text in ("{", "[1]", '{"case": "x"}', json.dumps({**json.loads(case.read_text()), "values": {"success": "abc"}})):
+        case.write_text(text)
+        assert main(["compare", str(run)]) == 1
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and str(case) in err[0] and "malformed case record" in err[0], err
