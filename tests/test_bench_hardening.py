@@ -303,6 +303,17 @@ def test_a_full_disk_stops_with_one_line_and_resumes(small_disk):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert [r["status"] for r in records(out)] == ["ok", "ok"]
     assert not [p for p in out.rglob(".*") if p.is_file()]
+    with open(filler, "wb") as fh:  # full again: nothing can be written, whatever the command
+        with pytest.raises(OSError):
+            while True:
+                fh.write(b"\0" * 65536)
+                fh.flush()
+    proc = topoeval(*args)
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip().splitlines()[-1] == f"error: {out / 'spec.json'}: cannot write: No space left on device"
+    proc = topoeval("compare", out, "--out", small_disk / "cmp")
+    assert proc.returncode == 1
+    one_error_line(proc, "No space left on device")
 
 
 def test_stale_temporary_files_are_removed_on_resume(crumbs_graph):
