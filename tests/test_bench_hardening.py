@@ -379,3 +379,17 @@ def test_compare_refuses_a_broken_record(crumbs_graph, tmp_path, capsys):
         assert main(["compare", str(run)]) == 1
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and str(case) in err[0] and "malformed case record" in err[0], err
+
+
+def test_compare_reads_only_the_last_runs_cases(crumbs_graph, tmp_path, capsys):
+    import shutil
+
+    from topoeval.bench.compare import load_records
+
+    run = tmp_path / "run"
+    shutil.copytree(crumbs_graph.parents[2], run)
+    (case,) = (run / "cases").glob("*.json")
+    rec = json.loads(case.read_text())
+    (run / "cases" / "old-id.json").write_text(json.dumps({**rec, "case": "old-id"}))  # an older topoeval's id
+    (run / "cases" / "other.json").write_text(json.dumps({**rec, "case": "other", "scene": "house-2"}))  # other settings
+    assert [r["case"] for r in load_records(run)] == [rec["case"]]

@@ -25,7 +25,26 @@ def load_records(run: Path) -> list[dict]:
         raise TopoevalError(f"{run}: cannot read the results folder: {err.strerror or err}") from None
     if not cases:
         raise TopoevalError(f"{run}: not a benchmark results folder (no cases/*.json)")
-    return [_record(p) for p in cases]
+    return _current([_record(p) for p in cases], run)
+
+
+def _current(records: list[dict], run: Path) -> list[dict]:
+    """The records of the cases of the folder's last run (spec.json), one per case: a folder
+    reused with other settings, or by an older topoeval with other case ids, keeps old records."""
+    from .stages import case_id
+
+    try:
+        spec = json.loads((run / "spec.json").read_text())["spec"]
+        wanted = {(s, m, c, int(seed)) for s in spec["scenes"] for m in spec["methods"] for c in spec["conditions"]
+                  for seed in spec["seeds"]}
+    except (OSError, ValueError, KeyError, TypeError):
+        return records  # no usable spec.json: every record counts
+    chosen: dict[tuple, dict] = {}
+    for rec in records:
+        key = (rec["scene"], rec["method"], rec["condition"], rec.get("seed"))
+        if key in wanted and (key not in chosen or rec["case"] == case_id(*key)):
+            chosen[key] = rec
+    return list(chosen.values())
 
 
 def _record(path: Path) -> dict:
