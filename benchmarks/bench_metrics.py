@@ -1,11 +1,17 @@
-"""Time every metric on a large office floor and a small map, against the original approach.
+"""Time every metric on synthetic floors and real SLAM maps, against the original approach.
 
 The baseline is what the original evaluation notebooks did, in pure Python: an 8-connected A* per
 start-goal pair and Bresenham line checks per edge. It is timed on a subset of pairs and
-extrapolated to all of them.
+extrapolated to all of them, in the same run as each case.
 
-    python benchmarks/bench_metrics.py            # both floors
+Cases: a clean 600x300 floor, a clean 2000x2000 floor, a generated SLAM-like 2000x2000 map (jagged
+walls, speckle, grey fringes), and, when ../shared/data is present, the Willow Garage gmapping map
+(greys as not free) and a map rebuilt from the ACES3 log's scans (`topoeval episode from-carmen`,
+then the episode's map).
+
+    python benchmarks/bench_metrics.py            # every case
     python benchmarks/bench_metrics.py --small    # the 600x300 map only
+    python benchmarks/bench_metrics.py --real     # the real maps only
 """
 
 from __future__ import annotations
@@ -13,7 +19,9 @@ from __future__ import annotations
 import argparse
 import heapq
 import math
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -21,6 +29,8 @@ from topoeval.config import EvalConfig
 from topoeval.graph import TopoGraph
 from topoeval.maps import OCCUPIED, OccupancyMap
 from topoeval.metrics import evaluate
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
 
 
 def office_floor(width: int, height: int, resolution: float, seed: int = 0) -> OccupancyMap:
@@ -59,12 +69,56 @@ def office_floor(width: int, height: int, resolution: float, seed: int = 0) -> O
     return OccupancyMap(g, resolution)
 
 
+def slam_like(width: int, height: int, resolution: float, seed: int = 0) -> OccupancyMap:
+    """An office floor as a 2D-laser SLAM would map it: walls pushed in and out by 0-2 cells at
+    random along their length, 0.3% speckle in free space, and a fringe of grey (unknown) cells
+    along half of the wall boundary."""
+    from scipy import ndimage
+
+    from topoeval.maps import UNKNOWN
+
+    rng = np.random.default_rng(seed)
+    g = office_floor(width, height, resolution, seed).grid.copy()
+    wall = g == OCCUPIED
+    grown = ndimage.binary_dilation(wall, iterations=2)
+    noise = ndimage.uniform_filter(rng.random(g.shape), 3)
+    g[grown & ~wall & (noise < 0.45)] = OCCUPIED  # jagged: walls grow by up to 2 cells here and there
+    g[wall & ~ndimage.binary_erosion(wall) & (noise > 0.6)] = 0  # and shrink elsewhere
+    g[(g == 0) & (rng.random(g.shape) < 0.003)] = OCCUPIED  # speckle
+    fringe = ndimage.binary_dilation(g == OCCUPIED) & (g == 0) & (rng.random(g.shape) < 0.5)
+    g[fringe] = UNKNOWN
+    g[:2, :] = g[-2:, :] = OCCUPIED
+    g[:, :2] = g[:, -2:] = OCCUPIED
+    return OccupancyMap(g, resolution)
+
+
+def willow_map() -> OccupancyMap | None:
+    from topoeval.maps import load_map
+
+    path = SHARED / "rosmap" / "willow-2010-02-18-0.10.yaml"
+    return load_map(path, unknown_as="occupied") if path.exists() else None
+
+
+def aces_map(resolution: float) -> OccupancyMap | None:
+    """The ACES3 building rebuilt from the log's scans: an episode from the CARMEN log, then its map."""
+    from topoeval.recorded.carmen import carmen_episode
+    from topoeval.sim import open_episode
+
+    log = SHARED / "carmen" / "aces-corrected.log.gz"
+    if not log.exists():
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        ep = carmen_episode(path=log, out=Path(tmp) / "aces.episode", map_resolution=resolution)
+        return open_episode(ep).gt_map
+
+
 def random_graph(m: OccupancyMap, n_vertices: int, n_edges: int, seed: int = 0) -> TopoGraph:
     """Vertices at random free cells; each edge joins a vertex to one of its nearest neighbours."""
     from scipy.spatial import cKDTree
 
     rng = np.random.default_rng(seed)
     free = np.argwhere(m.grid == 0)
+    n_vertices = min(n_vertices, len(free))
     cells = free[rng.choice(len(free), n_vertices, replace=False)]
     xy = m.cell_centers(cells[:, 0], cells[:, 1]) + rng.uniform(-0.4, 0.4, (n_vertices, 2)) * m.resolution
     _, nn = cKDTree(xy).query(xy, k=6)
@@ -168,14 +222,25 @@ def run(name: str, m: OccupancyMap, n_vertices: int, n_edges: int, n_pairs: int,
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--small", action="store_true", help="only the 600x300 map")
+    ap.add_argument("--real", action="store_true", help="only the real maps")
     ap.add_argument("--budget", type=float, default=20.0, help="seconds to spend timing the baseline per floor")
     args = ap.parse_args()
     import numba
 
     print(f"numba threads: {numba.get_num_threads()}")
-    run("small map", office_floor(600, 300, 0.05, seed=1), 500, 1000, 1000, args.budget)
-    if not args.small:
+    if not args.real:
+        run("small map", office_floor(600, 300, 0.05, seed=1), 500, 1000, 1000, args.budget)
+    if args.small:
+        return
+    if not args.real:
         run("large office floor", office_floor(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget)
+        run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget)
+    for name, m in (("Willow Garage (gmapping, greys not free)", willow_map()),
+                    ("ACES3 from scans, 0.1 m", aces_map(0.1)), ("ACES3 from scans, 0.05 m", aces_map(0.05))):
+        if m is None:
+            print(f"\n== {name}: skipped (../shared/data is not present)")
+            continue
+        run(name, m, 620, 1200, 1000, args.budget)
 
 
 if __name__ == "__main__":
