@@ -32,12 +32,20 @@ def descriptor(grid: LocalGrid, pose: np.ndarray, occupied: float, radius: float
 
 def similarity(a: np.ndarray, b: np.ndarray) -> float:
     """Best cosine similarity of two polar descriptors over sector shifts (rotations)."""
+    return best_rotation(a, b)[0]
+
+
+def best_rotation(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """(similarity, yaw): the best cosine similarity of descriptors `a` (the query) and `b` over
+    sector shifts, and the heading of a's pose in b's frame that the best shift implies."""
     na, nb = float(a.sum()), float(b.sum())
     if na == 0 or nb == 0:
-        return 0.0
+        return 0.0, 0.0
     fa, fb = np.fft.rfft(a, axis=1), np.fft.rfft(b, axis=1)
     corr = np.fft.irfft((fa * np.conj(fb)).sum(axis=0), n=a.shape[1])
-    return float(corr.max() / math.sqrt(na * nb))
+    k = int(np.argmax(corr))
+    # a[n + k] = b[n]: a's sectors start k sectors after b's, turned the other way
+    return float(corr[k] / math.sqrt(na * nb)), float(wrap(-k * 2 * math.pi / a.shape[1]))
 
 
 def measure(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGrid, tgt_field: np.ndarray,

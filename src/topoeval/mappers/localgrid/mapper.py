@@ -47,9 +47,10 @@ from ..base import Mapper, MapperFrame, check, param
 from .topology import build_graph
 from ..._raster import integrate_rays
 from .grid import LocalGrid, segment_check, thin
-from .loop_closure import descriptor, similarity, verify
+from .loop_closure import best_rotation, descriptor, similarity, verify
 from .matching import distance_field, refine
-from .pose_graph import Constraint, between, chain_lengths, compose, inverse, optimize, transform, wrap
+from .pose_graph import (Constraint, between, chain_covariance, chain_lengths, chain_tree, compose, inverse, optimize,
+                         transform, wrap)
 from .tracking import ModeFilter, PoseFilter
 from ..registry import register_mapper
 
@@ -86,9 +87,18 @@ class LocalGridParams:
     carry_scale: float = param(0.5, "and with its predecessor's log-odds times this (resampled: blurs a little)")
     trust_chain: float = param(4.0, "locations joined by constraints shorter than this are switched to without a loop test, m")
     loop_gate: float = param(0.5, "loop-closure search radius at zero chain length, m")
-    loop_gate_rate: float = param(0.06, "growth of the loop-closure search radius per metre of constraint chain")
+    loop_gate_rate: float = param(0.06, "growth of the loop-closure search radius per metre of constraint chain "
+                                  "(the radius is at least this, and at least loop_sigmas of the chain's uncertainty)")
     loop_gate_max: float = param(3.0, "largest loop-closure search radius, m")
     loop_yaw_rate: float = param(0.01, "growth of the loop-closure yaw window per metre of chain, rad/m (from 0.1 rad)")
+    loop_sigmas: float = param(3.0, "the loop-closure search region spans this many standard deviations of the relative "
+                               "pose the pose graph's chained constraints give")
+    loop_global: int = param(2, "locations beyond the search region tried per new location, best place descriptor "
+                             "over all locations first (0: none)")
+    loop_global_similarity: float = param(0.5, "such a location needs at least this descriptor similarity")
+    loop_global_window: float = param(1.5, "the robot is searched for this far from such a location's centre, m")
+    loop_consistency: float = param(3.0, "a closure more than this many standard deviations from the pose graph's "
+                                    "prediction is used only once a second closure agrees with it")
     loop_candidates: int = param(3, "locations tried per loop-closure attempt, best descriptor first")
     loop_every: int = param(8, "frames between loop-closure attempts while no new location is needed")
     loop_min_overlap: float = param(0.5, "a closure needs this share of points on cells the other grid observed")
@@ -105,7 +115,7 @@ class LocalGridParams:
                      "track_max_jump", "track_max_rms", "loop_gate_max"):
             check(getattr(self, name) > 0, f"{name} must be positive, got {getattr(self, name)}")
         for name in ("robot_radius", "min_spacing", "floor_clearance", "trust_chain", "loop_gate", "loop_gate_rate",
-                     "loop_yaw_rate", "edge_chain"):
+                     "loop_yaw_rate", "edge_chain", "loop_sigmas", "loop_global_window", "loop_consistency"):
             check(getattr(self, name) >= 0, f"{name} must be >= 0, got {getattr(self, name)}")
         check(self.robot_height > self.floor_clearance, "robot_height must be above floor_clearance")
         check(0 <= self.carry_scale <= 1, f"carry_scale must be in [0, 1], got {self.carry_scale}")
@@ -114,6 +124,7 @@ class LocalGridParams:
         check(self.carry_frames >= 0, f"carry_frames must be >= 0, got {self.carry_frames}")
         check(self.min_spacing < self.spacing, "min_spacing must be below spacing")
         check(self.loop_candidates >= 0 and self.loop_every >= 1, "loop_candidates >= 0 and loop_every >= 1")
+        check(self.loop_global >= 0, f"loop_global must be >= 0, got {self.loop_global}")
         check(self.free_threshold < 0 < self.occupied_threshold, "need free_threshold < 0 < occupied_threshold")
 
 
@@ -162,9 +173,12 @@ class LocalGridMapper(Mapper):
         self.bridges: list[tuple[int, int, np.ndarray]] = []
         self._since_loop = 0
         self._chain_cache: tuple | None = None
+        self._cov_cache: tuple | None = None
+        # closures that disagreed with the pose graph: (location, target, z), each waiting for a second that agrees
+        self._pending: deque = deque(maxlen=16)
         self._graph: TopoGraph | None = None
         self.stats = {"frames": 0, "tracked": 0, "loop_tries": 0, "loops": 0, "loops_dropped": 0, "switches": 0,
-                      "bridges": 0}
+                      "bridges": 0, "global_tries": 0, "loops_global": 0, "loops_pending": 0, "loops_paired": 0}
 
     def _new_filter(self) -> PoseFilter | ModeFilter:
         p = self.params
@@ -303,9 +317,19 @@ class LocalGridMapper(Mapper):
 
     def _chain(self, source: int) -> np.ndarray:
         """(N,) length of the shortest constraint chain from `source` to each location, m."""
-        if self._chain_cache is None or self._chain_cache[0] != (source, len(self.constraints)):
-            self._chain_cache = ((source, len(self.constraints)), chain_lengths(len(self.locs), self.constraints, source))
+        key = (source, len(self.constraints), len(self.locs))
+        if self._chain_cache is None or self._chain_cache[0] != key:
+            self._chain_cache = (key, *chain_tree(len(self.locs), self.constraints, source))
         return self._chain_cache[1]
+
+    def _covariance(self, source: int) -> np.ndarray:
+        """(N, 3, 3) covariance of each location's pose in `source`'s frame along its shortest chain."""
+        key = (source, len(self.constraints), len(self.locs))
+        if self._cov_cache is None or self._cov_cache[0] != key:
+            self._chain(source)
+            _, dist, pred = self._chain_cache
+            self._cov_cache = (key, chain_covariance(self.poses, self.constraints, source, dist, pred))
+        return self._cov_cache[1]
 
     def _place(self, t: float, pts: np.ndarray) -> None:
         """Stay, switch to a nearby location, close a loop, or make a new location."""
@@ -409,42 +433,114 @@ class LocalGridMapper(Mapper):
         return loc.desc
 
     def _close_loop(self, robot: np.ndarray, chain: np.ndarray, dist: np.ndarray, need_new: bool) -> bool:
+        """Look for a known location the robot is back at: first inside the region the pose graph's
+        uncertainty allows, then (before a new location is made) anywhere, by place descriptor."""
         p = self.params
         if p.loop_candidates == 0:
             return False
-        gate = np.minimum(p.loop_gate + p.loop_gate_rate * chain, p.loop_gate_max)
+        cov = self._covariance(self.cur)
+        # the robot's position in a candidate's frame is uncertain by the candidate's position, and
+        # by its heading times the lever from it to the robot
+        with np.errstate(invalid="ignore"):
+            sxy = np.sqrt(np.maximum(cov[:, 0, 0], cov[:, 1, 1]) + cov[:, 2, 2] * dist ** 2)
+            syaw = np.sqrt(cov[:, 2, 2])
+        gate = np.minimum(np.maximum(p.loop_gate + p.loop_gate_rate * chain, p.loop_sigmas * sxy), p.loop_gate_max)
+        yaw_gate = np.minimum(np.maximum(0.1 + p.loop_yaw_rate * chain, p.loop_sigmas * syaw), 0.6)
         reach = p.spacing if need_new else 0.5 * p.spacing
-        cand = np.flatnonzero((chain > p.trust_chain) & np.isfinite(chain) & (dist <= gate + reach))
-        if len(cand) == 0:
-            return False
+        far = (chain > p.trust_chain) & np.isfinite(chain)
+        cand = np.flatnonzero(far & (dist <= gate + reach))
         query = descriptor(self.locs[self.cur].grid, self.rel, p.occupied_threshold, 0.9 * p.grid_radius)
-        sim = np.array([similarity(query, self._descriptor(int(j))) for j in cand])
-        order = cand[np.argsort(-sim, kind="stable")][:p.loop_candidates]
-        for j in order:
-            j = int(j)
-            self.stats["loop_tries"] += 1
+        if len(cand):
+            sim = np.array([similarity(query, self._descriptor(int(j))) for j in cand])
+            for j in cand[np.argsort(-sim, kind="stable")][:p.loop_candidates].tolist():
+                self.stats["loop_tries"] += 1
+                rel_j = verify(self.locs[self.cur].grid, self._field(self.cur), self.rel, self.locs[j].grid,
+                               self._field(j), between(self.poses[j], robot), float(gate[j]), float(yaw_gate[j]), p)
+                if rel_j is not None and self._take_loop(j, rel_j, cov[j]):
+                    return True
+        if not need_new or p.loop_global == 0:
+            return False
+        # global place recognition: every location the search region left out, by descriptor
+        rest = np.flatnonzero(far & ~(dist <= gate + reach))
+        if len(rest) == 0:
+            return False
+        scored = [(*best_rotation(query, self._descriptor(int(j))), int(j)) for j in rest]
+        scored = sorted((t for t in scored if t[0] >= p.loop_global_similarity), key=lambda t: -t[0])
+        window = p.loop_global_window
+        for _, yaw, j in scored[:p.loop_global]:
+            self.stats["global_tries"] += 1
             rel_j = verify(self.locs[self.cur].grid, self._field(self.cur), self.rel, self.locs[j].grid, self._field(j),
-                           between(self.poses[j], robot), float(gate[j]), float(min(0.1 + p.loop_yaw_rate * chain[j], 0.5)), p)
-            if rel_j is None:
-                continue
-            z = compose(self.rel, inverse(rel_j))
-            if self._accept_loop(j, z):
-                self.cur = j
-                self.filter.reset(rel_j, p.match_noise_xy, p.match_noise_yaw)
-                self._clear = None
-                self.stats["loops"] += 1
+                           np.array([0.0, 0.0, yaw]), window, 2 * 2 * math.pi / 60, p)
+            if rel_j is not None and self._take_loop(j, rel_j, cov[j], global_=True):
                 return True
         return False
 
-    def _accept_loop(self, j: int, z: np.ndarray) -> bool:
-        """Add the closure, optimise, and keep it only when the optimum agrees with it."""
+    def _take_loop(self, j: int, rel_j: np.ndarray, cov_j: np.ndarray, global_: bool = False) -> bool:
+        """Use a verified match of the robot in location j's frame: at once when the pose graph's
+        prediction agrees with it, else only once a second match agrees with it (pairwise
+        consistency), and in both cases only if the optimised graph agrees with it."""
+        p = self.params
+        z = compose(self.rel, inverse(rel_j))
+        pred = between(self.poses[self.cur], self.poses[j])
+        closure = np.diag([0.05 ** 2, 0.05 ** 2, 0.02 ** 2]) + self.filter.pose_cov
+        if self._agrees(between(pred, z), cov_j + closure):
+            added = [(self.cur, j, z)]
+        else:
+            partner = self._partner(self.cur, j, z)
+            if partner is None:
+                self._pending.append((self.cur, j, z))
+                self.stats["loops_pending"] += 1
+                return False
+            added = [partner, (self.cur, j, z)]
+        if not self._accept_loop(added):
+            return False
+        if len(added) > 1:
+            self._pending.remove(added[0])
+            self.stats["loops_paired"] += 1
+        self.cur = j
+        self.filter.reset(rel_j, p.match_noise_xy, p.match_noise_yaw)
+        self._clear = None
+        self.stats["loops"] += 1
+        self.stats["loops_global"] += int(global_)
+        return True
+
+    def _agrees(self, err: np.ndarray, cov: np.ndarray) -> bool:
+        """Whether a relative-pose error lies within loop_consistency standard deviations of `cov`."""
+        if not np.all(np.isfinite(cov)):
+            return False
+        e = np.array([err[0], err[1], wrap(err[2])])
+        d2 = float(e @ np.linalg.solve(cov + np.eye(3) * 1e-9, e))
+        return d2 <= 3 * self.params.loop_consistency ** 2
+
+    def _partner(self, c: int, d: int, z_cd: np.ndarray):
+        """A waiting closure (a, b, z_ab) that agrees with the new one c -> d: the cycle a -> b (its
+        match), b -> d (the map), d -> c (the new match), c -> a (the map) comes back to where it
+        began, within the chains' uncertainty."""
+        cov_c = self._covariance(c)
+        for a, b, z_ab in reversed(self._pending):
+            if a == c or b == d:
+                continue
+            cycle = compose(compose(compose(z_ab, between(self.poses[b], self.poses[d])), inverse(z_cd)),
+                            between(self.poses[c], self.poses[a]))
+            cov_bd = self._covariance(b)[d]
+            self._cov_cache = None  # the cache is kept for the current location
+            noise = 2 * np.diag([0.05 ** 2, 0.05 ** 2, 0.02 ** 2])
+            # the map's b-d link is old and well closed or short; the recent a-c chain carries the drift
+            if self._agrees(cycle, cov_c[a] + cov_bd + noise):
+                return (a, b, z_ab)
+        return None
+
+    def _accept_loop(self, closures: list) -> bool:
+        """Add the closures (location, target, z), optimise, and keep them only when the optimum
+        agrees with each."""
         p = self.params
         before = self.poses.copy()
         n_before = len(self.constraints)
         links_before = set(self._links)
-        self._constrain(self.cur, j, z, 0.05, 0.02, loop=True)
-        poses, err = optimize(self.poses, self.constraints)
-        if err[-1] > p.loop_max_error:
+        for i, j, z in closures:
+            self._constrain(i, j, z, 0.05, 0.02, loop=True)
+        poses, err = optimize(self.poses, self.constraints, iterations=20)
+        if err[n_before:].max() > p.loop_max_error:
             del self.constraints[n_before:]
             self._links = links_before
             self.poses = before

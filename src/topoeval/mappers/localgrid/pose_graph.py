@@ -144,3 +144,50 @@ def chain_lengths(n: int, constraints: list[Constraint], sources, limit: float =
     w = np.fromiter((max(math.hypot(c.z[0], c.z[1]), 0.05) for c in constraints), np.float64, len(constraints))
     g = sp.csr_matrix((np.concatenate([w, w]), (np.concatenate([ii, jj]), np.concatenate([jj, ii]))), shape=(n, n))
     return dijkstra(g, indices=sources, limit=limit)
+
+
+def chain_tree(n: int, constraints: list[Constraint], source: int) -> tuple[np.ndarray, np.ndarray]:
+    """Shortest constraint chains from `source`: (N,) lengths (inf where none) and (N,) the node
+    before each on its chain (-9999 for the source and unreached nodes)."""
+    from scipy.sparse.csgraph import dijkstra
+
+    if not constraints:
+        d = np.full(n, np.inf)
+        d[source] = 0.0
+        return d, np.full(n, -9999)
+    ii = np.fromiter((c.i for c in constraints), np.int64, len(constraints))
+    jj = np.fromiter((c.j for c in constraints), np.int64, len(constraints))
+    w = np.fromiter((max(math.hypot(c.z[0], c.z[1]), 0.05) for c in constraints), np.float64, len(constraints))
+    g = sp.csr_matrix((np.concatenate([w, w]), (np.concatenate([ii, jj]), np.concatenate([jj, ii]))), shape=(n, n))
+    d, pred = dijkstra(g, indices=source, return_predecessors=True)
+    return d, pred
+
+
+def chain_covariance(poses: np.ndarray, constraints: list[Constraint], source: int, dist: np.ndarray,
+                     pred: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) covariance of each node's pose in `source`'s frame, compounded along its shortest
+    chain (`chain_tree`) from the chain's constraints' standard deviations (first order). Where
+    no chain reaches a node, its covariance is infinite."""
+    n = len(poses)
+    step = {}
+    for c in constraints:
+        key = (min(c.i, c.j), max(c.i, c.j))
+        s = (c.sigma_xy ** 2, c.sigma_yaw ** 2)
+        if key not in step or s[0] + s[1] < step[key][0] + step[key][1]:
+            step[key] = s
+    cov = np.full((n, 3, 3), np.inf)
+    cov[source] = 0.0
+    rel = np.zeros((n, 3))
+    for k in np.argsort(dist, kind="stable"):
+        k = int(k)
+        b = int(pred[k])
+        if k == source or b < 0 or not np.isfinite(dist[k]):
+            continue
+        rel[k] = compose(rel[b], between(poses[b], poses[k]))
+        d = between(poses[b], poses[k])
+        c, s = math.cos(rel[b, 2]), math.sin(rel[b, 2])
+        ja = np.array([[1.0, 0.0, -s * d[0] - c * d[1]], [0.0, 1.0, c * d[0] - s * d[1]], [0.0, 0.0, 1.0]])
+        sxy2, syaw2 = step[(min(b, k), max(b, k))]
+        # the step's xy noise is isotropic, so its rotation into the source frame leaves it as is
+        cov[k] = ja @ cov[b] @ ja.T + np.diag([sxy2, sxy2, syaw2])
+    return cov

@@ -35,6 +35,11 @@ class PoseFilter:
         self.bias = np.zeros(2)
         self.cov = np.diag([0.0, 0.0, 0.0, bias_v0 ** 2, bias_w0 ** 2])
 
+    @property
+    def pose_cov(self) -> np.ndarray:
+        """(3, 3) covariance of the pose."""
+        return self.cov[:3, :3]
+
     def predict(self, motion: np.ndarray, dt: float) -> None:
         """Move by the odometry `motion` (forward, lateral, turn) measured over `dt` seconds."""
         dt = max(float(dt), 0.0)
@@ -112,6 +117,16 @@ class ModeFilter:
         self.mu = np.array([0.5, 0.5])
         self.trans = np.array([[stay, 1 - stay], [1 - stay, stay]])
         self.pose = biased.pose.copy()
+
+    @property
+    def pose_cov(self) -> np.ndarray:
+        """(3, 3) covariance of the combined pose (the modes' mixture)."""
+        out = np.zeros((3, 3))
+        for w, m in zip(self.mu, self.models):
+            d = m.pose - self.pose
+            d[2] = wrap(d[2])
+            out += w * (m.cov[:3, :3] + np.outer(d, d))
+        return out
 
     def _combine(self) -> None:
         ref = self.models[0].pose
