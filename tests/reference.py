@@ -65,10 +65,17 @@ def _hits_open_unit_edge(ax, ay, bx, by, px, py, horizontal):
     return 0 <= t <= 1 and 0 < s < 1
 
 
+def _on_lattice(v) -> F:
+    """A coordinate as an exact fraction; within 1e-9 cells of a grid line it lies on it (the
+    metrics' stated convention, docs/metrics.md: rounding noise must not open a pinch)."""
+    k = round(v)
+    return F(k) if abs(v - k) < 1e-9 else F(v)
+
+
 def segment_blocked(blocked, a, b):
     """Does segment a-b (cell units) leave free space? Exact, by checking every nearby cell,
     lattice point and unit edge."""
-    ax, ay, bx, by = (F(v) for v in (a[0], a[1], b[0], b[1]))
+    ax, ay, bx, by = (_on_lattice(v) for v in (a[0], a[1], b[0], b[1]))
     dx, dy = bx - ax, by - ay
     c0, c1 = math.floor(min(ax, bx)) - 1, math.floor(max(ax, bx)) + 1
     r0, r1 = math.floor(min(ay, by)) - 1, math.floor(max(ay, by)) + 1

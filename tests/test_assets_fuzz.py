@@ -1,4 +1,5 @@
-"""Random truncations and byte flips of valid scene assets: the readers fail, if at all, with TopoevalError."""
+"""Random truncations and byte flips of valid scene assets: the readers fail, if at all, with a
+one-line TopoevalError that names the file."""
 
 import functools
 import tempfile
@@ -30,8 +31,8 @@ def survives(data: bytes, name: str) -> None:
         for read in (lambda: scene_levels(path), lambda: load_scene_map(path, level=0, resolution=0.2)):
             try:
                 read()
-            except TopoevalError:
-                pass
+            except TopoevalError as err:
+                assert name in str(err) and "\n" not in str(err), str(err)
 
 
 @functools.lru_cache(maxsize=None)

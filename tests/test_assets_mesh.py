@@ -165,7 +165,7 @@ def test_not_a_mesh(tmp_path):
         load_scene_map(tmp_path / "x.glb")
     good = export(two_storey(), tmp_path / "g.glb")
     (tmp_path / "cut.glb").write_bytes(good.read_bytes()[:200])
-    with pytest.raises(FormatError):
+    with pytest.raises(FormatError, match=r"cut\.glb: "):
         load_triangles(tmp_path / "cut.glb")
 
 

@@ -304,7 +304,7 @@ def test_a_full_disk_stops_with_one_line_and_resumes(small_disk):
     assert [r["status"] for r in records(out)] == ["ok", "ok"]
     assert not [p for p in out.rglob(".*") if p.is_file()]
     with open(filler, "wb") as fh:  # full again: nothing can be written, whatever the command
-        with pytest.raises(OSError):
+        with pytest.raises(OSError, match="No space left on device"):
             while True:
                 fh.write(b"\0" * 65536)
                 fh.flush()

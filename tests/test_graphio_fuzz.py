@@ -1,4 +1,5 @@
-"""Random truncations and byte flips of valid files: every reader fails, if at all, with TopoevalError."""
+"""Random truncations and byte flips of valid files: every reader fails, if at all, with a one-line
+TopoevalError that names the file."""
 
 import functools
 import shutil
@@ -43,8 +44,10 @@ def survives(read, data: bytes, name: str, folder: Path | None = None) -> None:
             warnings.simplefilter("ignore")
             try:
                 read(path)
-            except TopoevalError:
-                pass
+            except TopoevalError as err:
+                message = str(err)
+                named = path.name in message or (folder is not None and folder.name in message)
+                assert named and "\n" not in message, message
 
 
 @functools.lru_cache(maxsize=None)

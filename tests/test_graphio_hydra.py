@@ -144,7 +144,7 @@ def test_suffix_does_not_matter(scene_json, scene_binary, tmp_path):
 def test_malformed_files(scene_json, scene_binary, tmp_path):
     text = scene_json.read_text()
     (tmp_path / "cut.json").write_text(text[: len(text) // 2])
-    with pytest.raises(FormatError):
+    with pytest.raises(FormatError, match=r"cut\.json: "):
         load_graph(tmp_path / "cut.json", "hydra")
     doc = json.loads(text)
     place = next(n for n in doc["nodes"] if n["attributes"]["type"] == "PlaceNodeAttributes")

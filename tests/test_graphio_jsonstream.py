@@ -1,4 +1,5 @@
 import json
+import re
 
 import pytest
 
@@ -54,11 +55,16 @@ def test_truncated_is_a_format_error(tmp_path, text, chunk):
         read_object(path, {"items": lambda _: None}, skip={"big"}) if text.startswith("{") else read_array(path, print)
 
 
-@pytest.mark.parametrize("text", ['{"items": [1, 2,, 3]}', '{"items": 5}', '[1] [2]', '{"a" 1}', '{"a": 1 "b": 2}'])
-def test_malformed_is_a_format_error(tmp_path, text):
+@pytest.mark.parametrize("text, message", [
+    ('{"items": [1, 2,, 3]}', "m.json: truncated JSON"), ('{"items": 5}', "m.json: 'items' must be a list, got int"),
+    ('[1] [2]', "m.json: malformed JSON at character 4: extra data"),
+    ('{"a" 1}', "m.json: malformed JSON at character 5: expected ':'"),
+    ('{"a": 1 "b": 2}', "m.json: malformed JSON at character 8: expected ',' or '}'"),
+])
+def test_malformed_is_a_format_error(tmp_path, text, message):
     path = tmp_path / "m.json"
     path.write_text(text)
-    with pytest.raises(FormatError):
+    with pytest.raises(FormatError, match=re.escape(message)):
         read_object(path, {"items": lambda _: None}) if text.startswith("{") else read_array(path, lambda _: None)
 
 

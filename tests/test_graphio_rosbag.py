@@ -206,7 +206,7 @@ def test_save_and_load_round_trip(tmp_path):
 def test_damaged_bag_is_a_format_error(bag1, tmp_path):
     data = bag1.read_bytes()
     (tmp_path / "cut.bag").write_bytes(data[: len(data) // 2])
-    with pytest.raises(FormatError):
+    with pytest.raises(FormatError, match=r"cut\.bag: "):
         load_graph(tmp_path / "cut.bag")
-    with pytest.raises(FormatError):
+    with pytest.raises(FormatError, match=r"cut\.bag: "):
         load_graph(tmp_path / "cut.bag", "ros-bag")

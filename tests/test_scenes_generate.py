@@ -25,8 +25,9 @@ def test_get_scene_is_cached_and_accepts_seeds():
     assert get_scene("apartment-1") is get_scene("apartment-1")
     s = get_scene("office:7")
     assert isinstance(s, Scene) and s.kind == "office" and s.meta["seed"] == 7
-    for bad in ("castle:1", "house:x", "nope"):
-        with pytest.raises(TopoevalError):
+    for bad, message in (("castle:1", "unknown scene 'castle:1'"), ("house:x", "seed after ':' must be an integer"),
+                         ("nope", "unknown scene 'nope': use a suite-v1 name")):
+        with pytest.raises(TopoevalError, match=message):
             get_scene(bad)
 
 
@@ -84,7 +85,7 @@ def test_mesh_is_closed_and_outward():
 
 
 def test_bad_generation_arguments():
-    with pytest.raises(TopoevalError):
+    with pytest.raises(TopoevalError, match="area_m2 must be between 20 and 5000 m², got 5.0"):
         generate("house", 1, area_m2=5.0)
-    with pytest.raises(TopoevalError):
+    with pytest.raises(TopoevalError, match=r"unknown scene kind 'igloo' \(known: apartment, house, office\)"):
         generate("igloo", 1)

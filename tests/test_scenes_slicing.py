@@ -107,11 +107,11 @@ def test_thin_walls_never_leak(angle, thickness):
 
 
 def test_bad_inputs():
-    with pytest.raises(TopoevalError):
+    with pytest.raises(TopoevalError, match="mesh has no triangles"):
         slice_mesh((np.zeros((0, 3)), np.zeros((0, 3), int)))
-    with pytest.raises(TopoevalError):
+    with pytest.raises(TopoevalError, match="resolution must be positive, got 0.0"):
         slice_mesh(room_with_table(), resolution=0.0)
-    with pytest.raises(TopoevalError):
+    with pytest.raises(TopoevalError, match="need robot_height > floor_clearance >= 0, got 0.05 and 0.1"):
         slice_mesh(room_with_table(), robot_height=0.05, floor_clearance=0.1)
-    with pytest.raises(TopoevalError):
+    with pytest.raises(TopoevalError, match="expected a triangle mesh, got str"):
         slice_mesh("not a mesh")

@@ -75,7 +75,7 @@ def test_max_length_and_rate():
     t = scene_trajectory(s, max_length_m=5.0, rate_hz=30.0)
     assert 5.0 <= t.path_length() <= 5.1
     np.testing.assert_allclose(np.diff(t.timestamps), 1 / 30.0)
-    with pytest.raises(TopoevalError):
+    with pytest.raises(TopoevalError, match=r"max_length_m must be positive, got -1\.0"):
         scene_trajectory(s, max_length_m=-1.0)
 
 

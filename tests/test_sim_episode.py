@@ -100,7 +100,7 @@ def test_equal_episodes_are_byte_identical(tmp_path):
 
 def test_writes_atomically(tmp_path):
     path = tmp_path / "a.episode"
-    with pytest.raises(RuntimeError):
+    with pytest.raises(RuntimeError, match="interrupted"):
         with EpisodeWriter(path, gt_map=_map(), chunk_size=2) as w:
             for f in _frames(n=5):
                 w.add(*f[:4])
@@ -109,7 +109,7 @@ def test_writes_atomically(tmp_path):
     # an existing file survives a failed rewrite untouched
     _write(path, _frames(n=3))
     before = path.read_bytes()
-    with pytest.raises(InputError):
+    with pytest.raises(InputError, match=r"frame 1: timestamps must increase strictly \(1.0 after 1.0\)"):
         with EpisodeWriter(path, gt_map=_map()) as w:
             w.add(1.0, np.zeros(3), np.zeros(3), np.zeros((0, 3)))
             w.add(1.0, np.zeros(3), np.zeros(3), np.zeros((0, 3)))
