@@ -1,6 +1,6 @@
 """Evaluation configuration: code defaults <- a YAML/TOML file <- `key=value` overrides.
 
-Every value the paper leaves open has its default here (SPEC.md says which); the resolved
+Every value the paper leaves open has its default here (docs/methodology.md says which); the resolved
 configuration is written into every result.
 """
 
