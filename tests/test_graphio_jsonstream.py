@@ -56,7 +56,8 @@ def test_truncated_is_a_format_error(tmp_path, text, chunk):
 
 
 @pytest.mark.parametrize("text, message", [
-    ('{"items": [1, 2,, 3]}', "m.json: truncated JSON"), ('{"items": 5}', "m.json: 'items' must be a list, got int"),
+    ('{"items": [1, 2,, 3]}', "m.json: malformed JSON at character 16: Expecting value"),
+    ('{"items": [1, 2, 3', "m.json: truncated JSON"), ('{"items": 5}', "m.json: 'items' must be a list, got int"),
     ('[1] [2]', "m.json: malformed JSON at character 4: extra data"),
     ('{"a" 1}', "m.json: malformed JSON at character 5: expected ':'"),
     ('{"a": 1 "b": 2}', "m.json: malformed JSON at character 8: expected ',' or '}'"),

@@ -96,7 +96,8 @@ class _Cursor:
                 incomplete = err.pos >= len(self.buf) - _NEAR_END or err.msg.startswith("Unterminated string")
                 if incomplete and self._more():
                     continue
-                if incomplete:
+                # all the file is read: only an error at its very end means it was cut short
+                if err.pos >= len(self.buf.rstrip()) or err.msg.startswith("Unterminated string"):
                     raise self.truncated() from None
                 self.pos = err.pos
                 raise self.error(err.msg) from None
