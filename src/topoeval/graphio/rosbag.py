@@ -367,13 +367,16 @@ def save_bag_graph(graph: TopoGraph, path: Path, *, topic: str = "/topological_g
     store = get_typestore(Stores.ROS1_NOETIC)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=f".{path.name}.", dir=path.parent) as tmp:
-        tmp_bag = Path(tmp) / "graph.bag"
-        with Writer(tmp_bag) as writer:
-            conn = writer.add_connection(topic, MARKER_ARRAY, typestore=store)
-            msg = graph_markers(store, graph)
-            writer.write(conn, 0, store.serialize_ros1(msg, MARKER_ARRAY))
-        os.replace(tmp_bag, path)
+    try:
+        with tempfile.TemporaryDirectory(prefix=f".{path.name}.", dir=path.parent) as tmp:
+            tmp_bag = Path(tmp) / "graph.bag"
+            with Writer(tmp_bag) as writer:
+                conn = writer.add_connection(topic, MARKER_ARRAY, typestore=store)
+                msg = graph_markers(store, graph)
+                writer.write(conn, 0, store.serialize_ros1(msg, MARKER_ARRAY))
+            os.replace(tmp_bag, path)
+    except OSError as err:  # a read-only folder, a full disk: the temporary folder is gone with it
+        raise TopoevalError(f"{path}: cannot write: {err.strerror or err}") from None
 
 
 def _sniff_folder(path: Path) -> bool:
