@@ -137,6 +137,54 @@ def test_pose_graph_closes_a_square():
     assert err.max() < 3.0
 
 
+def test_chain_covariance_compounds_along_the_chain():
+    from topoeval.mappers.localgrid.pose_graph import chain_covariance, chain_tree
+
+    poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [9.0, 9.0, 0.0]])
+    cons = [Constraint(0, 1, poses[1], 0.1, 0.01), Constraint(1, 2, poses[1], 0.1, 0.01)]
+    dist, pred = chain_tree(4, cons, 0)
+    np.testing.assert_allclose(dist[:3], [0.0, 1.0, 2.0])
+    cov = chain_covariance(poses, cons, 0, dist, pred)
+    np.testing.assert_allclose(cov[0], 0.0)
+    np.testing.assert_allclose(cov[1], np.diag([0.01, 0.01, 1e-4]))
+    # the second step adds its own noise, and the first heading error swings it sideways by 1 m
+    np.testing.assert_allclose(cov[2], [[0.02, 0.0, 0.0], [0.0, 0.0201, 1e-4], [0.0, 1e-4, 2e-4]], atol=1e-12)
+    assert np.isinf(cov[3]).all()  # no chain reaches it
+
+
+def test_best_rotation_recovers_the_heading():
+    from topoeval.mappers.localgrid.loop_closure import best_rotation, descriptor
+
+    g = LocalGrid(240, 0.05)
+    rng = np.random.default_rng(0)
+    g.logodds[rng.integers(0, 240, 300), rng.integers(0, 240, 300)] = 3.0
+    ref = descriptor(g, np.zeros(3), 0.6, 5.4)
+    for yaw in (0.3, -1.0, 2.5):
+        sim, est = best_rotation(descriptor(g, np.array([0.0, 0.0, yaw]), 0.6, 5.4), ref)
+        assert sim > 0.7 and abs(math.remainder(est - yaw, math.tau)) <= math.tau / 60
+
+
+def test_a_waiting_closure_needs_a_second_that_agrees():
+    """Two closures from a drifted stretch (locations 2, 3) back to the start (0, 1): each is far
+    from where the map puts it, but they agree with each other; a wrong second one does not."""
+    from topoeval.mappers.localgrid.mapper import _Location
+
+    m = get_mapper("localgrid")
+    m.locs = [_Location(LocalGrid(4, 0.05), 0.0) for _ in range(4)]
+    drift = np.array([5.0, 5.0, 0.3])
+    m.poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], drift, compose(drift, [1.0, 0.0, 0.0])])
+    m.constraints = [Constraint(0, 1, np.array([1.0, 0.0, 0.0]), 0.02, 0.005),
+                     Constraint(1, 2, between(m.poses[1], m.poses[2]), 1.0, 0.2),
+                     Constraint(2, 3, np.array([1.0, 0.0, 0.0]), 0.02, 0.005)]
+    true2, true3 = np.array([0.0, 0.1, 0.0]), np.array([1.0, 0.1, 0.0])
+    z20 = between(true2, m.poses[0])
+    m._pending.append((2, 0, z20))
+    assert not m._agrees(between(between(m.poses[2], m.poses[0]), z20), m._covariance(2)[0])  # far off the map
+    assert m._partner(3, 1, between(true3, m.poses[1])) == (2, 0, z20)
+    assert m._partner(3, 1, between(true3 + np.array([0.0, 2.0, 0.4]), m.poses[1])) is None
+    assert m._partner(2, 1, between(true3, m.poses[1])) is None  # from the same location: no second opinion
+
+
 def _track_errors(filt, jumps: bool, seed: int, frames: int = 1500, dt: float = 1 / 15) -> np.ndarray:
     """Mean (xy, yaw) error of a pose filter along a winding drive, given matches of the true pose
     with 2 cm / 5 mrad jitter and odometry that is exact, or biased as SPEC §5 models it (a held
