@@ -251,3 +251,15 @@ def test_cli_map_and_methods(corridor, tmp_path, capsys):
     assert main(["map", "-e", str(corridor.path), "-m", "nope", "-o", str(dest), "-q"]) == 1
     assert "unknown mapper" in capsys.readouterr().err
     assert main(["map", "-e", str(corridor.path), "-m", "skeleton", "-o", str(dest), "-P", "nope=1", "-q"]) == 1
+
+
+def test_frame_world_points_rotate_by_yaw_and_lift_by_the_floor():
+    # pose (1, 2, floor 0.5), yaw 90 degrees: robot x is world y, robot y is world -x
+    h = math.sqrt(0.5)
+    frame = MapperFrame(0.0, np.array([1.0, 2.0, 0.5, 0.0, 0.0, h, h]),
+                        np.array([[1.0, 0.0, 0.3], [0.0, 2.0, 0.0]], np.float32))
+    np.testing.assert_allclose(frame.world_points(), [[1.0, 3.0, 0.8], [-1.0, 2.0, 0.5]], atol=1e-6)
+    assert frame.world_points().dtype == np.float64
+    # yaw 0: a plain shift
+    still = MapperFrame(0.0, np.array([-3.0, 4.0, 0.0, 0.0, 0.0, 0.0, 1.0]), np.array([[0.5, -0.25, 1.0]], np.float32))
+    np.testing.assert_array_equal(still.world_points(), [[-2.5, 3.75, 1.0]])
