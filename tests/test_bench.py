@@ -54,7 +54,7 @@ def test_every_table_and_figure(tiny):
     assert {(r["method"], r["condition"]) for r in rows} == {(m, c) for m in ("skeleton", CRUMBS) for c in ("gt", "paper")}
     assert all(r["scenes"] == "2" and r["failed"] == "0" for r in rows)
     html = (tiny / "report.html").read_text()
-    assert "data:image/png;base64" in html and "http" not in html.split("<body>")[1].split("data:image")[0]
+    assert "data:image/webp;base64" in html and "http" not in html.split("<body>")[1].split("data:image")[0]
 
 
 def test_values_equal_a_direct_evaluation(tiny):

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import base64
 import contextlib
-import html
 import io
 import math
 from collections import defaultdict
@@ -15,6 +13,7 @@ import numpy as np
 from .._io import atomic_write_bytes, atomic_write_text
 from ..result import METRICS
 from .aggregate import TABLE_METRICS, md, scene_table_text, summary, summary_csv, summary_latex, summary_markdown
+from .report_html import report_html
 
 HEIGHT_METRICS = ("components", "coverage", "p_obstacle", "success")
 
@@ -42,13 +41,26 @@ def no_mathtext():
         yield
 
 
-def _figure_bytes(fig, fmt: str = "png", dpi: int = 120) -> bytes:
+def _figure_bytes(fig, fmt: str = "png", dpi: int = 110) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format=fmt, dpi=dpi, bbox_inches="tight")
     return buf.getvalue()
 
 
-def height_figure(curves) -> bytes | None:
+def zero_component_points(records: list[dict]) -> set[tuple[str, str, float]]:
+    """(method, condition, threshold) where some scene kept no component of the counted size: a
+    components value of 0 there means only outlier fragments are left, the worst case."""
+    out = set()
+    for r in records:
+        if r.get("status") != "ok" or not r.get("height_sweep"):
+            continue
+        for row in r["height_sweep"]:
+            if row["components"] == 0:
+                out.add((r["method"], r["condition"], math.inf if row["threshold"] is None else float(row["threshold"])))
+    return out
+
+
+def height_figure(curves, zeros: set | None = None) -> bytes | None:
     """The paper's Figure 19: metrics of the 3D graphs against the height threshold."""
     if not curves:
         return None
@@ -56,26 +68,43 @@ def height_figure(curves) -> bytes | None:
 
     matplotlib.use("Agg", force=False)
     with no_mathtext():
-        return _height_figure(curves)
+        return _height_figure(curves, zeros or set())
 
 
-def _height_figure(curves) -> bytes:
+def _height_figure(curves, zeros) -> bytes:
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
 
-    fig, axes = plt.subplots(1, len(HEIGHT_METRICS), figsize=(4 * len(HEIGHT_METRICS), 3.4))
+    fig, grid = plt.subplots(2, 2, figsize=(10, 7.4))
+    axes = grid.ravel()
     for ax, m in zip(axes, HEIGHT_METRICS):
-        for (method, cond), ms in curves.items():
+        for i, ((method, cond), ms) in enumerate(curves.items()):  # one colour per curve in every panel
             pts = ms.get(m, [])
             finite = [(h, v) for h, v in pts if np.isfinite(h)]
-            line = ax.plot([h for h, _ in finite], [v for _, v in finite], marker="o", ms=3,
+            line = ax.plot([h for h, _ in finite], [v for _, v in finite], marker="o", ms=3, color=f"C{i % 10}",
                            label=f"{method} ({cond})")[0]
             none = [v for h, v in pts if not np.isfinite(h)]
             if none:
                 ax.axhline(none[0], color=line.get_color(), ls=":", lw=1)
-        ax.set_xlabel("height threshold [m] (dotted: none)")
-        ax.set_title(METRICS[m].label)
+            if m == "components":
+                bad = [(h, v) for h, v in finite if (method, cond, h) in zeros]
+                if bad:
+                    ax.plot([h for h, _ in bad], [v for _, v in bad], ls="", marker="o", ms=9, mfc="none",
+                            mec="red", mew=1.2)
+        ax.set_xlabel("height threshold h [m]")
+        unit = METRICS[m].unit
+        better = METRICS[m].better
+        ax.set_ylabel(f"{METRICS[m].label} [{unit}]" if unit != "count" else f"{METRICS[m].label} (count)")
+        ax.set_title(f"{METRICS[m].label} ({better} is better)", fontsize=10)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
+    extra = [Line2D([], [], color="0.3", ls=":", label="dotted: no threshold (all vertices)")]
+    if zeros:
+        extra.append(Line2D([], [], ls="", marker="o", ms=9, mfc="none", mec="red",
+                            label="red ring: some scene has only outlier fragments (0 is the worst value)"))
+    handles, _ = axes[0].get_legend_handles_labels()
+    fig.tight_layout()
+    fig.legend(handles=handles + extra, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2, fontsize=9,
+               frameon=False)
     data = _figure_bytes(fig)
     plt.close(fig)
     return data
@@ -94,7 +123,7 @@ def write_outputs(records: list[dict], root: str | Path, spec_dict: dict | None 
     for m in TABLE_METRICS:
         for kind in ("csv", "md", "tex"):
             atomic_write_text(root / "tables" / f"{m}.{kind}", scene_table_text(records, m, kind))
-    fig = height_figure(height_curves(records))
+    fig = height_figure(height_curves(records), zero_component_points(records))
     if fig:
         atomic_write_bytes(root / "figures" / "height_thresholds.png", fig)
     overlays = []
@@ -112,64 +141,5 @@ def write_outputs(records: list[dict], root: str | Path, spec_dict: dict | None 
     lines = ["# Failed cases", ""] + [f"- {md(r['case'])}: {md(r.get('stage', '?'))}: {md(r.get('error', ''))}"
                                       for r in failed]
     atomic_write_text(root / "failures.md", "\n".join(lines if failed else ["# Failed cases", "", "none"]) + "\n")
-    atomic_write_text(root / "report.html", _html(rows, records, fig, overlays, failed, spec_dict or {}))
+    atomic_write_text(root / "report.html", report_html(rows, records, fig, overlays, failed, spec_dict or {}))
     return rows
-
-
-def _b64(data: bytes) -> str:
-    return "data:image/png;base64," + base64.b64encode(data).decode()
-
-
-def _html(rows, records, height_png, overlays, failed, spec) -> str:
-    from .aggregate import scene_table
-
-    def table(head, body):
-        h = "".join(f"<th>{html.escape(str(c))}</th>" for c in head)
-        b = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in body)
-        return f"<table><thead><tr>{h}</tr></thead><tbody>{b}</tbody></table>"
-
-    def fmt(x, m):
-        return "-" if x is None or not np.isfinite(x) else (f"{x:.2f}" if m == "components" else f"{x:.3f}")
-
-    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>topoeval benchmark</title><style>",
-             "body{font-family:sans-serif;margin:2em;max-width:1400px}table{border-collapse:collapse;margin:1em 0}"
-             "td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}th{background:#f3f3f3}"
-             "td:first-child,th:first-child{text-align:left}.fail{color:#b00}"
-             ".grid{display:flex;flex-wrap:wrap;gap:8px}.grid figure{margin:0;width:320px}"
-             ".grid img{width:100%}figcaption{font-size:11px}</style></head><body>",
-             "<h1>topoeval benchmark</h1>"]
-    s = spec.get("spec", {})
-    parts.append(f"<p>topoeval {html.escape(str(spec.get('topoeval_version', '')))}; profile "
-                 f"{html.escape(str(s.get('profile', '')))}; {len(s.get('scenes', []))} scenes, methods "
-                 f"{html.escape(', '.join(s.get('methods', [])))}, conditions {html.escape(', '.join(s.get('conditions', [])))}, "
-                 f"seeds {s.get('seeds', [])}.</p>")
-    parts.append("<h2>Summary (mean ± std over scenes, [95% bootstrap CI])</h2>")
-    head = ["method", "condition", "scenes", "failed"] + [
-        METRICS[m].label + (" ↓" if METRICS[m].better == "lower" else " ↑") for m in TABLE_METRICS]
-    body = [[r["method"], r["condition"], r["scenes"], r["failed"]] +
-            [f"{fmt(r[m].mean, m)} ± {fmt(r[m].std, m)} [{fmt(r[m].ci_low, m)}, {fmt(r[m].ci_high, m)}]"
-             for m in TABLE_METRICS] for r in rows]
-    parts.append(table(head, body))
-    for m in TABLE_METRICS:
-        cols, scenes, values = scene_table(records, m)
-        parts.append(f"<h3>{html.escape(METRICS[m].label)} per scene</h3>")
-        parts.append(table(["scene"] + cols, [[sc] + [fmt(v, m) for v in row] for sc, row in zip(scenes, values)]))
-    if height_png:
-        parts.append("<h2>Height thresholding of 3D graphs</h2>")
-        parts.append(f"<img src='{_b64(height_png)}' style='max-width:100%'>")
-    parts.append(f"<h2>Failed cases ({len(failed)})</h2>")
-    if failed:
-        parts.append("<ul>" + "".join(f"<li class='fail'>{html.escape(r['case'])}: {html.escape(str(r.get('stage')))}: "
-                                      f"{html.escape(str(r.get('error')))}</li>" for r in failed) + "</ul>")
-    else:
-        parts.append("<p>none</p>")
-    if overlays:
-        parts.append("<h2>Graph overlays</h2><div class='grid'>")
-        for r, png in overlays:
-            v = r["values"]
-            cap = (f"{r['scene']} · {r['method']} · {r['condition']}: comp {v['components']}, cov {v['coverage']:.2f}, "
-                   f"P_obs {v['p_obstacle']:.2f}, succ {v['success']:.2f}")
-            parts.append(f"<figure><img src='{_b64(png)}'><figcaption>{html.escape(cap)}</figcaption></figure>")
-        parts.append("</div>")
-    parts.append("</body></html>")
-    return "\n".join(parts)

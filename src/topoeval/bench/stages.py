@@ -111,7 +111,8 @@ def case_stage(root: str, spec: BenchSpec, scene: str, method: str, condition: s
             if spec.overlays:
                 from ..plot import plot_result
 
-                plot_result(result, episode.gt_map, opath, title=f"{scene} · {method} · {condition}")
+                plot_result(result, episode.gt_map, opath, title=f"{scene} · {method} · {condition}",
+                            trajectory=episode.gt_trajectory())
             result.save(vpath)
         record.update(status="ok", keys={"episode": ekey, "graph": gkey, "eval": vkey}, eval=str(vpath),
                       overlay=str(opath) if spec.overlays else None, values=result.values,

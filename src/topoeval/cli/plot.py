@@ -47,5 +47,5 @@ def register(app: typer.Typer) -> None:
                                                            graph_option)
         with console.status("evaluating"):
             result = evaluate(g, occ_map, gt, est, cfg, inputs=inputs)
-        plot_result(result, occ_map, out_path)
+        plot_result(result, occ_map, out_path, trajectory=gt)
         out.print(f"figure written to {out_path}")
