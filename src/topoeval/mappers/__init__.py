@@ -1,5 +1,5 @@
 """Topological mappers: baselines that rebuild how the methods the paper evaluated make their graph
-of locations (SPEC §6), runnable on any episode.
+of locations (docs/methodology.md, "Methods"), runnable on any episode.
 
     from topoeval.mappers import run_mapper, list_mappers
     graph = run_mapper("office-1.episode", "skeleton")          # odometry poses

@@ -4,7 +4,7 @@ A mapper is configured once (a frozen dataclass of parameters), fed an episode's
 time, and can return its graph of locations at any time. It sees only what a robot would: the
 timestamp, the pose it is allowed to use (odometry, or ground truth when run with `poses="gt"`),
 the point cloud and the scan. Every vertex it returns carries the time of the pose it was anchored
-to, so that its ground-truth position can be reconstructed (SPEC §3).
+to, so that its ground-truth position can be reconstructed (docs/methodology.md, "Ground-truth positions").
 """
 
 from __future__ import annotations

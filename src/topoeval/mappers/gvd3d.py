@@ -11,7 +11,7 @@ sparsified into places, one per `place_spacing` cell (the voxel of largest clear
 whatever height they lie, and two places are linked when their GVD voxels touch. Places leaving
 the window are kept as they were (archived). Because places sit midway between floor, ceiling,
 walls and furniture, many float over tables and beds and their edges cross furniture footprints:
-the problem height thresholding (SPEC §4.5) addresses.
+the problem height thresholding (docs/methodology.md, "Height thresholding") addresses.
 
 Room layer: the free space of the map's robot-height band with obstacles inflated by
 `room_inflation` falls apart into rooms (connected components); rooms touching through the

@@ -45,7 +45,8 @@ def run_mapper(
     (then `params` must be empty). poses: "odom" (the default: what a robot has) or "gt" (the
     ground-truth poses; the graph is then in the ground-truth frame, unless every vertex carries
     an `anchor_pose`: a method that estimates its own poses is reconstructed from them, whatever
-    poses it was given, SPEC §3). The mapper never sees the other pose, nor the ground-truth map.
+    poses it was given; docs/methodology.md, "Ground-truth positions"). The mapper never sees the
+    other pose, nor the ground-truth map.
     A mapper that declares `positions_from_ground_truth` gets its vertices placed at the
     ground-truth positions of their anchor times (frame "ground_truth"). meta records method,
     params, poses and episode. progress(done, total) is called after each frame.

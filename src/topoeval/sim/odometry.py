@@ -6,8 +6,8 @@ turn), measured with an error on the velocities: a model gives per-increment bia
 increments before they are chained from the ground-truth start pose. With zero biases the
 integrated trajectory is the reference one.
 
-Presets (SPEC §5): `paper` draws b_v ~ N(0, 0.0075), b_w ~ N(0, 0.015) every 10 s and holds them
-in between; `white` redraws them at every step; `none` adds nothing.
+Presets (docs/methodology.md, "Protocol"): `paper` draws b_v ~ N(0, 0.0075), b_w ~ N(0, 0.015)
+every 10 s and holds them in between; `white` redraws them at every step; `none` adds nothing.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ class NoNoise:
 
 
 @NOISE.register("white", hold_s=0.0, help="Gaussian velocity noise redrawn at every step")
-@NOISE.register("paper", help="Gaussian velocity biases redrawn every 10 s and held (SPEC §5)")
+@NOISE.register("paper", help="Gaussian velocity biases redrawn every 10 s and held (the paper's model)")
 @dataclass(frozen=True)
 class VelocityBias:
     """Gaussian biases on the forward speed and the turn rate, held piecewise constant.
