@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from ._common import console, out, progress
+from ._common import CONDITION_OF_POSES, FLAG, POSES, console, help_option, old, out, progress
 
 FAILED_EXIT = 3  # the run finished, but some cases failed (see failures.md)
 
@@ -35,14 +35,16 @@ def print_summary(rows, title: str) -> None:
 
 
 def register(app: typer.Typer) -> None:
-    @app.command("bench")
+    @app.command("bench", add_help_option=False)
     def bench_cmd(
         out_dir: Path = typer.Option(Path("results"), "--out", "-o", help="Results folder (reused: a rerun resumes)."),
-        quick: bool = typer.Option(False, "--quick", help="A first look: 3 small scenes, 40 m trajectories."),
+        quick: bool = typer.Option(False, "--quick", help="A first look: 3 small scenes, 40 m trajectories.", metavar=FLAG),
         scene: Optional[list[str]] = typer.Option(None, "--scene", help="Scene (repeatable); default: the suite."),
         method: Optional[list[str]] = typer.Option(
             None, "--method", help="Mapper name, 'module:Class', or 'graphs:DIR' (repeatable); default: all registered."),
-        condition: Optional[list[str]] = typer.Option(None, "--condition", help="gt and/or paper (repeatable)."),
+        poses: Optional[list[str]] = typer.Option(
+            None, "--poses", help="Poses the mappers are given: gt and/or odom (odometry with the paper's noise; "
+                                  "recorded as condition 'paper'). Repeatable; default both."),
         seed: Optional[list[int]] = typer.Option(None, "--seed", help="Seed (repeatable); default 0."),
         max_length: Optional[float] = typer.Option(None, "--max-length", help="Cut trajectories to this many metres."),
         sensor: Optional[str] = typer.Option(None, "--sensor", help="Simulated sensor (default panoramic)."),
@@ -51,8 +53,10 @@ def register(app: typer.Typer) -> None:
         jobs: int = typer.Option(1, "--jobs", "-j", min=1, help="Parallel worker processes."),
         backend: str = typer.Option("local", "--backend", help="local (processes on this machine) or dask."),
         scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Dask scheduler address (default: a local cluster)."),
+        condition: Optional[list[str]] = old("--condition"),
+        _help: bool = help_option(),
     ) -> None:
-        """Run scenes x mappers x {ground-truth poses, paper noise}: simulate, map, evaluate, tabulate.
+        """Run scenes x mappers x {ground-truth poses, odometry}: simulate, map, evaluate, tabulate.
 
         Writes summary.{csv,md,tex}, tables/, figures/, failures.md and report.html into --out.
         Exit code 0 when every case succeeded, 3 when some failed (the others are still reported),
@@ -66,6 +70,15 @@ def register(app: typer.Typer) -> None:
 
         if backend not in ("local", "dask"):
             raise TopoevalError(f"--backend must be local or dask, got {backend!r}")
+        for p in poses or []:
+            if p not in POSES:
+                raise TopoevalError(f"--poses must be gt or odom, got {p!r}")
+        if poses and len(set(poses)) < len(poses):
+            raise TopoevalError("--poses gives the same poses twice")
+        if poses and condition:
+            raise TopoevalError("--poses and --condition are the same option; give one")
+        if poses:
+            condition = [CONDITION_OF_POSES[p] for p in poses]
         spec = make_spec(quick=quick, scenes=scene, methods=method, conditions=condition, seeds=seed,
                          config_file=config, overrides=set_ or [], max_length_m=max_length, sensor=sensor)
         check_output_dir(out_dir, "results folder")
@@ -99,11 +112,12 @@ def register(app: typer.Typer) -> None:
                 out.print(f"  failed: {r['case']} ({r.get('stage')}): {r.get('error')}", markup=False)
             raise typer.Exit(FAILED_EXIT)
 
-    @app.command("compare")
+    @app.command("compare", add_help_option=False)
     def compare_cmd(
         runs: list[Path] = typer.Argument(..., help="Results folders of `topoeval bench` runs."),
         out_dir: Optional[Path] = typer.Option(None, "--out", "-o", help="Write compare.{csv,md} and compare.png here."),
         label: Optional[list[str]] = typer.Option(None, "--label", help="A name per run (default: folder names)."),
+        _help: bool = help_option(),
     ) -> None:
         """Merge benchmark results into one table and one plot, e.g. a method across parameter settings."""
         from ..bench.compare import compare_runs

@@ -7,13 +7,15 @@ from typing import Optional
 
 import typer
 
+from ._common import help_option
 
 
 def register(app: typer.Typer) -> None:
-    @app.command("config")
+    @app.command("config", add_help_option=False)
     def config_cmd(
         config: Optional[Path] = typer.Option(None, "--config", "-c", help="A config file to resolve."),
-        set_: Optional[list[str]] = typer.Option(None, "--set", "-s", help="key=value override (repeatable)."),
+        set_: Optional[list[str]] = typer.Option(None, "--set", "-s", help="Evaluation setting KEY=VALUE (repeatable)."),
+        _help: bool = help_option(),
     ) -> None:
         """Print every evaluation setting as YAML with its meaning (a valid --config file)."""
         import json

@@ -7,6 +7,8 @@ from typing import Optional
 
 import typer
 
+from ._common import FLAG, help_option
+
 
 def _list_formats() -> None:
     from ..assets import KINDS
@@ -50,7 +52,7 @@ def _convert_scene(source: Path, output: Path, kind: Optional[str], level: Optio
 
 
 def register(app: typer.Typer) -> None:
-    @app.command("convert")
+    @app.command("convert", add_help_option=False)
     def convert_cmd(
         source: Optional[Path] = typer.Argument(None, metavar="INPUT", help="Graph file (a ROS 2 bag or PRISM-TopoMap folder too), or a scene asset."),
         output: Optional[Path] = typer.Argument(None, metavar="OUTPUT", help="Graph file to write (a map YAML for a scene asset). Optional with --trajectory-out."),
@@ -62,7 +64,7 @@ def register(app: typer.Typer) -> None:
         namespace: Optional[list[str]] = typer.Option(None, "--namespace", help="ros-bag: keep only markers of this namespace (repeatable)."),
         match_tolerance: Optional[float] = typer.Option(None, "--match-tolerance", help="ros-bag: how far (m) an edge end may lie from its vertex."),
         trajectory_topic: Optional[str] = typer.Option(None, "--trajectory-topic", help="ros-bag: the Odometry / PoseStamped topic for --trajectory-out."),
-        with_room_links: bool = typer.Option(False, "--with-room-links", help="hydra: add an edge between the nearest places of adjacent rooms."),
+        with_room_links: bool = typer.Option(False, "--with-room-links", help="hydra: add an edge between the nearest places of adjacent rooms.", metavar=FLAG),
         agent: Optional[str] = typer.Option(None, "--agent", help="hydra: the agent (prefix letter) whose poses --trajectory-out writes."),
         position: Optional[str] = typer.Option(None, "--position", help="mp3d: vertices on the 'floor' below the camera (default) or at the 'camera'."),
         edges: Optional[Path] = typer.Option(None, "--edges", help="csv: the edges table, when not next to the nodes table."),
@@ -71,7 +73,8 @@ def register(app: typer.Typer) -> None:
         resolution: float = typer.Option(0.05, "--resolution", help="Scene asset: map resolution (m/cell)."),
         join_width: Optional[float] = typer.Option(None, "--join-width", help="House: close gaps between rooms up to this wide (m, default 0.25)."),
         up: Optional[str] = typer.Option(None, "--up", help="Mesh: the file's up axis, x, y or z (default: y for glTF, z for .ply / .obj / .stl)."),
-        list_formats: bool = typer.Option(False, "--list-formats", help="List the formats and exit."),
+        list_formats: bool = typer.Option(False, "--list-formats", help="List the formats and exit.", metavar=FLAG),
+        _help: bool = help_option(),
     ) -> None:
         """Convert a system's graph to another format (and its trajectory to TUM), or a scene asset to a map."""
         import warnings

@@ -6,14 +6,15 @@ from pathlib import Path
 
 import typer
 
-from ._common import out
+from ._common import help_option, out
 
 
 def register(app: typer.Typer) -> None:
-    @app.command("example")
+    @app.command("example", add_help_option=False)
     def example_cmd(
         folder: Path = typer.Argument(Path("example"), help="Folder to write into (created if missing)."),
         seed: int = typer.Option(0, "--seed", min=0, help="Seed of the odometry noise."),
+        _help: bool = help_option(),
     ) -> None:
         """Write an example map, ground-truth and odometry trajectories, and a graph to FOLDER."""
         from .._io import check_output_dir

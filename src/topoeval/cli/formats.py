@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import typer
 
+from ._common import help_option
+
 _MAPS = (
     ("map_server", "ROS map_server YAML + PGM/PNG image: resolution, origin, negate, thresholds, mode "
                    "(trinary / scale / raw); 8- or 16-bit grey levels, greys decided by --grey-as"),
@@ -44,7 +46,7 @@ def print_formats() -> None:
 
 
 def register(app: typer.Typer) -> None:
-    @app.command("formats")
-    def formats_cmd() -> None:
+    @app.command("formats", add_help_option=False)
+    def formats_cmd(_help: bool = help_option()) -> None:
         """List the graph, map, trajectory and episode formats, with what topoeval reads from each."""
         print_formats()

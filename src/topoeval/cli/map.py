@@ -3,19 +3,25 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 import typer
 
+from ._common import FLAG, POSES, either, help_option, old
+
 
 def register(app: typer.Typer) -> None:
-    @app.command("map")
+    @app.command("map", add_help_option=False)
     def map_cmd(
         episode: Path = typer.Option(..., "--episode", "-e", help="Episode file (from `topoeval simulate` or `topoeval episode from-*`)."),
-        method: str = typer.Option(..., "--method", "-m", help="Mapper name (see `topoeval methods`) or package.module:ClassName."),
+        method: Optional[str] = typer.Option(None, "--method", help="Mapper name (see `topoeval methods`) or package.module:ClassName (required)."),
         out: Path = typer.Option(..., "--out", "-o", help="Graph file to write (topoeval JSON)."),
-        poses: str = typer.Option("odom", "--poses", help="Poses the mapper uses: odom (what a robot has) or gt (ground truth)."),
-        param: list[str] = typer.Option([], "--param", "-P", help="Mapper parameter KEY=VALUE (repeatable), e.g. -P resolution=0.1."),
-        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+        poses: str = typer.Option("odom", "--poses", help="Poses the mapper is given: odom (odometry, what a robot has) or gt (ground truth)."),
+        param: list[str] = typer.Option([], "--param", help="Mapper parameter KEY=VALUE (repeatable), e.g. --param resolution=0.1."),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.", metavar=FLAG),
+        method_m: Optional[str] = old("-m"),
+        param_p: list[str] = old("-P", default=[]),
+        _help: bool = help_option(),
     ) -> None:
         """Build a topological graph from an episode with one of the mappers."""
         from ..errors import TopoevalError
@@ -25,13 +31,16 @@ def register(app: typer.Typer) -> None:
         from ._common import out as console_out
         from ._common import progress
 
+        method = either("--method", method, None, "-m", method_m)
+        if not method:
+            raise TopoevalError("map needs --method NAME (see topoeval methods)")
         params = {}
-        for item in param:
+        for item in [*param, *param_p]:
             key, sep, value = item.partition("=")
             if not sep or not key.strip():
                 raise TopoevalError(f"mapper parameter {item!r}: expected KEY=VALUE")
             params[key.strip().replace("-", "_")] = value.strip()
-        if poses not in ("odom", "gt"):
+        if poses not in POSES:
             raise TopoevalError(f"--poses must be odom or gt, got {poses!r}")
         from .._io import check_output_file
 
@@ -49,9 +58,11 @@ def register(app: typer.Typer) -> None:
         console_out.print(f"wrote {out}: {graph.num_vertices} vertices, {graph.num_edges} edges "
                           f"({graph.frame} frame, {poses} poses)")
 
-    @app.command("methods")
+    @app.command("methods", add_help_option=False)
     def methods_cmd(
-        params: bool = typer.Option(False, "--params", "-p", help="Also list each mapper's parameters and defaults."),
+        params: bool = typer.Option(False, "--params", help="Also list each mapper's parameters and defaults.", metavar=FLAG),
+        params_p: bool = old("-p", default=False),
+        _help: bool = help_option(),
     ) -> None:
         """List the topological mappers, one line each."""
         from ..mappers import describe_params, list_mappers, mapper_class
@@ -59,6 +70,6 @@ def register(app: typer.Typer) -> None:
 
         for name, description in list_mappers():
             console_out.print(f"[bold]{name}[/bold]  {description}", highlight=False)
-            if params:
+            if params or params_p:
                 for pname, default, doc in describe_params(mapper_class(name).Params):
                     console_out.print(f"    {pname} = {default!r}  {doc}", highlight=False, markup=False)

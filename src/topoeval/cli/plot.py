@@ -8,11 +8,11 @@ from typing import Optional
 import typer
 
 from . import _inputs as opt
-from ._common import console, out
+from ._common import console, help_option, out
 
 
 def register(app: typer.Typer) -> None:
-    @app.command("plot")
+    @app.command("plot", add_help_option=False)
     def plot_cmd(
         map: Path = opt.MAP,
         graph: Path = opt.GRAPH,
@@ -28,11 +28,13 @@ def register(app: typer.Typer) -> None:
         grey_as: str = opt.GREY,
         free_thresh: Optional[float] = opt.FREE_T,
         occupied_thresh: Optional[float] = opt.OCC_T,
+        _help: bool = help_option(),
     ) -> None:
         """Draw the graph on its map, with what the metrics found.
 
-        Components are coloured, edges crossing obstacles red, uncovered free space shaded orange,
-        failed navigation starts (x) and goals (+) marked.
+        The main component blue, other components in other colours, outlier fragments grey; edges
+        crossing obstacles red; uncovered free space orange; the ground-truth trajectory (--gt-traj)
+        dashed; up to 30 failed navigation pairs marked, start x and goal +. A legend names each.
         """
         from .._io import check_output_file
         from ..errors import TopoevalError

@@ -7,43 +7,60 @@ from typing import Optional
 
 import typer
 
-from ._common import console, out
+from ._common import FLAG, console, help_option, old, out, progress
 
 scenes_app = typer.Typer(help="Indoor scenes: the bundled suite, procedural seeds, external meshes and maps.",
-                         no_args_is_help=True)
+                         no_args_is_help=True, add_help_option=False)
+
+
+@scenes_app.callback()
+def _group(_help: bool = help_option()) -> None:
+    pass
 
 _SCENE_HELP = "A suite name, KIND:SEED (house, apartment, office), a mesh file (.glb/.ply/.obj) or a map YAML."
 
 
-@scenes_app.command("list")
+@scenes_app.command("list", add_help_option=False)
 def list_cmd(
-    quick: bool = typer.Option(False, "--quick", help="Only the small scenes of a quick benchmark."),
-    trajectory: bool = typer.Option(True, "--trajectory/--no-trajectory", help="Plan each trajectory to report its length."),
+    quick: bool = typer.Option(False, "--quick", help="Only the small scenes of a quick benchmark.", metavar=FLAG),
+    no_trajectory: bool = typer.Option(False, "--no-trajectory", metavar=FLAG,
+                                       help="Do not plan the trajectories (faster; no length or pose count)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.", metavar=FLAG),
+    trajectory_old: bool = old("--trajectory", default=False),
+    _help: bool = help_option(),
 ) -> None:
-    """The default suite's scenes and their characteristics (area, rooms, trajectory length)."""
+    """The default suite's scenes and their characteristics (area, rooms, trajectory length).
+
+    Building and planning every scene takes a few seconds each; a progress bar shows on a terminal.
+    """
     from rich.table import Table
 
     from ..scenes import SUITE_NAME, characteristics, get_scene, list_scenes
 
+    trajectory = not no_trajectory
     names = list_scenes("quick" if quick else "full")
     table = Table(title=f"{SUITE_NAME}{' (quick)' if quick else ''}")
     cols = ["name", "kind", "area m²", "rooms", "loops", "free m²"] + (["traj. m", "poses"] if trajectory else [])
     for c in cols:
         table.add_column(c, justify="left" if c in ("name", "kind") else "right", no_wrap=True)
-    for name in names:
-        c = characteristics(get_scene(name), trajectory=trajectory)
-        row = [c["name"], c["kind"], f"{c['area_m2']:.1f}", str(c["rooms"]), str(c["loops"]), f"{c['free_m2']:.1f}"]
-        if trajectory:
-            row += [f"{c['trajectory_m']:.1f}", str(c["poses"])]
-        table.add_row(*row)
+    with progress(**({"disable": True} if quiet else {})) as bar:
+        task = bar.add_task("building scenes" + (" and planning trajectories" if trajectory else ""), total=len(names))
+        for name in names:
+            c = characteristics(get_scene(name), trajectory=trajectory)
+            row = [c["name"], c["kind"], f"{c['area_m2']:.1f}", str(c["rooms"]), str(c["loops"]), f"{c['free_m2']:.1f}"]
+            if trajectory:
+                row += [f"{c['trajectory_m']:.1f}", str(c["poses"])]
+            table.add_row(*row)
+            bar.advance(task)
     out.print(table)
 
 
-@scenes_app.command("show")
+@scenes_app.command("show", add_help_option=False)
 def show_cmd(
     scene: str = typer.Argument(..., help=_SCENE_HELP),
     png: Optional[Path] = typer.Option(None, "--png", help="Write a top view of the map and the trajectory."),
     seed: int = typer.Option(0, "--seed", min=0, help="Trajectory seed."),
+    _help: bool = help_option(),
 ) -> None:
     """A scene's characteristics, and optionally a top-view PNG."""
     from ..scenes import characteristics, open_scene, scene_map, scene_trajectory
@@ -61,12 +78,14 @@ def show_cmd(
         console.print(f"wrote {png}")
 
 
-@scenes_app.command("export")
+@scenes_app.command("export", add_help_option=False)
 def export_cmd(
     scene: str = typer.Argument(..., help=_SCENE_HELP),
     output: Path = typer.Argument(..., help="Mesh file to write: .glb (y-up, as glTF requires), .ply or .obj."),
     map_yaml: Optional[Path] = typer.Option(None, "--map", help="Also write the ground-truth map (map_server YAML + PGM)."),
-    trajectory: Optional[Path] = typer.Option(None, "--trajectory", help="Also write the ground-truth trajectory (TUM)."),
+    trajectory: Optional[Path] = typer.Option(None, "--gt-traj", help="Also write the ground-truth trajectory (TUM)."),
+    trajectory_old: Optional[Path] = old("--trajectory"),
+    _help: bool = help_option(),
     resolution: float = typer.Option(0.05, "--resolution", help="Map resolution, m per cell."),
     robot_height: float = typer.Option(0.88, "--robot-height", help="Top of the obstacle band above the floor, m."),
     seed: int = typer.Option(0, "--seed", min=0, help="Trajectory seed."),
@@ -76,7 +95,9 @@ def export_cmd(
     from ..maps import save_map
     from ..scenes import export_scene, open_scene, scene_map, scene_trajectory
     from ..trajectory import write_tum
+    from ._common import either
 
+    trajectory = either("--gt-traj", trajectory, None, "--trajectory", trajectory_old)
     for path, what in ((output, "mesh file"), (map_yaml, "map file"), (trajectory, "trajectory file")):
         if path is not None:
             check_output_file(path, what)

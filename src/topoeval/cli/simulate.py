@@ -9,6 +9,7 @@ import typer
 
 from ..sim.odometry import NOISE
 from ..sim.sensors import SENSORS
+from ._common import FLAG, help_option, old
 
 
 def _choices(registry) -> str:
@@ -16,19 +17,23 @@ def _choices(registry) -> str:
 
 
 def register(app: typer.Typer) -> None:
-    @app.command("simulate")
+    @app.command("simulate", add_help_option=False)
     def simulate_cmd(
         scene: str = typer.Option(..., "--scene", help="Scene name from the scene suite."),
         out: Path = typer.Option(..., "--out", "-o", help="Episode file to write (e.g. run.episode)."),
         noise: str = typer.Option("paper", "--noise", help=f"Odometry noise model: {_choices(NOISE)}."),
         seed: int = typer.Option(0, "--seed", min=0, help="Seed of the trajectory, odometry noise and range noise."),
-        trajectory: Optional[Path] = typer.Option(None, "--trajectory", help="Follow this TUM trajectory instead of the planned one."),
+        trajectory: Optional[Path] = typer.Option(None, "--gt-traj", help="Follow this ground-truth trajectory (TUM) instead of the planned one."),
         sensor: str = typer.Option("panoramic", "--sensor", help=f"Sensor: {_choices(SENSORS)}."),
         max_length: Optional[float] = typer.Option(None, "--max-length", help="Stop after this much path (metres)."),
-        sensor_option: list[str] = typer.Option([], "--sensor-option", "-S", help="Sensor option KEY=VALUE (repeatable), e.g. width=128."),
-        noise_option: list[str] = typer.Option([], "--noise-option", "-N", help="Noise option KEY=VALUE (repeatable), e.g. sigma_v=0.01."),
+        sensor_option: list[str] = typer.Option([], "--sensor-option", help="Sensor option KEY=VALUE (repeatable), e.g. width=128."),
+        noise_option: list[str] = typer.Option([], "--noise-option", help="Noise option KEY=VALUE (repeatable), e.g. sigma_v=0.01."),
         resolution: float = typer.Option(0.05, "--resolution", help="Ground-truth map resolution (metres per cell)."),
-        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.", metavar=FLAG),
+        sensor_option_s: list[str] = old("-S", default=[]),
+        trajectory_old: Optional[Path] = old("--trajectory"),
+        noise_option_n: list[str] = old("-N", default=[]),
+        _help: bool = help_option(),
     ) -> None:
         """Simulate an episode: sensor readings and noisy odometry along a trajectory through a scene."""
         from ..sim import open_episode
@@ -45,8 +50,11 @@ def register(app: typer.Typer) -> None:
         if not (0.001 <= resolution <= 10):
             raise TopoevalError(f"--resolution must be in 0.001..10 m per cell, got {resolution}")
         check_output_file(out, "episode file")
-        sensor_opts = SENSORS.parse_options(sensor, sensor_option)
-        noise_opts = NOISE.parse_options(noise, noise_option)
+        sensor_opts = SENSORS.parse_options(sensor, [*sensor_option, *sensor_option_s])
+        noise_opts = NOISE.parse_options(noise, [*noise_option, *noise_option_n])
+        from ._common import either
+
+        trajectory = either("--gt-traj", trajectory, None, "--trajectory", trajectory_old)
         traj = read_tum(trajectory) if trajectory is not None else None
         scene_obj = resolve_scene(scene)  # an unknown name fails before the progress bar shows
         kw = dict(sensor=sensor, noise=noise, seed=seed, trajectory=traj, max_length_m=max_length,
