@@ -13,6 +13,7 @@ from topoeval.config import EvalConfig
 from topoeval.maps import FREE, OCCUPIED, OccupancyMap
 from topoeval.mappers import MapperError, get_mapper, run_mapper
 from topoeval.mappers.localgrid.grid import LocalGrid, segment_check
+from topoeval.mappers.localgrid.mapper import LocalGridParams
 from topoeval.mappers.localgrid.pose_graph import Constraint, between, compose, inverse, optimize
 from topoeval.metrics import evaluate
 from topoeval.trajectory import Trajectory
@@ -272,6 +273,31 @@ def test_a_corner_between_two_frames_is_bridged():
     assert graph.num_vertices == 3 and {tuple(e) for e in graph.edges.tolist()} == {(0, 2), (1, 2)}
     np.testing.assert_allclose(graph.positions[2, :2], b)
     assert graph.vertex_attrs[2]["seen_from"] == 0
+
+
+def test_a_blocked_tracking_link_is_joined_along_the_trail():
+    """Two consecutive locations whose straight way is blocked in both grids (a wall between them
+    with a gap the robot drove through): vertices on the robot's own trail join them, each edge a
+    straight clear piece; links the edges already join get none."""
+    from topoeval.mappers.localgrid.topology import build_graph, trail_vertices
+
+    g = LocalGrid(120, 0.05)
+    g.logodds[:] = -2.0                                   # seen free; cell (col, row) = xy / 0.05 + 60
+    g.logodds[20:70, 70:74] = 3.0                         # a wall at x in [0.5, 0.7] m, y from -2 to 0.5 m
+    poses = np.array([[0.0, 0.0, 0.0], [1.2, 0.0, 0.0]])
+    trail = np.array([[0.0, 0.0], [0.0, 1.0], [0.6, 1.0], [1.2, 1.0], [1.2, 0.0]])
+    p = LocalGridParams(grid_radius=3.0, satellite_spacing=0.0)
+    cons = [Constraint(0, 1, poses[1], 0.02, 0.005)]
+    graph = build_graph(poses, [0.0, 3.0], [g, g], lambda i: np.zeros((120, 120), np.float32), cons, 0.0, p, {}, (),
+                        {(0, 1): trail})
+    # from (0, 0) the farthest clear trail point is (0.6, 1) (the way to (1.2, 1) grazes the wall's end)
+    # and from there the end: one vertex
+    assert graph.num_vertices == 3
+    assert {tuple(sorted(e)) for e in graph.edges.tolist()} == {(0, 2), (1, 2)}
+    np.testing.assert_allclose(graph.positions[2, :2], [0.6, 1.0])
+    assert graph.vertex_attrs[2]["seen_from"] == 0 and graph.anchor_times[2] == 0.0
+    # already joined by an edge: nothing added
+    assert trail_vertices(2, [(0, 1)], {(0, 1): trail}, poses, [g, g], 0.13, p) == ([], [])
 
 
 def test_params_are_validated():

@@ -171,6 +171,10 @@ class LocalGridMapper(Mapper):
         self._clear: tuple[np.ndarray, float] | None = None
         # (parent, child, xy in the parent's frame): vertices round a corner between two locations
         self.bridges: list[tuple[int, int, np.ndarray]] = []
+        # the robot's positions in the current location's frame since it came there, and per
+        # tracking link (parent, child) the way it drove, in the parent's frame, end to end
+        self._trail: list[tuple[float, np.ndarray]] = []
+        self.trails: dict[tuple[int, int], np.ndarray] = {}
         self._since_loop = 0
         self._chain_cache: tuple | None = None
         self._cov_cache: tuple | None = None
@@ -214,6 +218,7 @@ class LocalGridMapper(Mapper):
             self._track(self.cur, pts)
         self._odom = odom
         self._t = frame.timestamp
+        self._trail.append((frame.timestamp, self.rel[:2].copy()))
         self._integrate(self.cur, self.rel, ends, is_hit, is_ray)
         if p.carry_frames:
             self._recent.append((self.cur, self.rel.copy(), ends, is_hit, is_ray))
@@ -395,6 +400,13 @@ class LocalGridMapper(Mapper):
                 return pt
         return None
 
+    def _trail_to(self, last: np.ndarray, end: np.ndarray, t_end: float) -> np.ndarray:
+        """(K, 2) the way from the current location's centre along the robot's trail up to time
+        `t_end`, then to `last` and `end` (current frame)."""
+        pts = [np.zeros(2)] + [xy for t, xy in self._trail if t <= t_end] + [np.asarray(last), np.asarray(end)]
+        keep = [q for k, q in enumerate(pts) if k == 0 or np.hypot(*(q - pts[k - 1])) > 1e-6]
+        return np.array(keep, np.float64)
+
     def _switch(self, j: int, pts: np.ndarray) -> None:
         """Attach to location j (joined by a short chain), refining the pose on j's grid."""
         old = self.rel.copy()
@@ -405,8 +417,11 @@ class LocalGridMapper(Mapper):
             z = compose(old, inverse(self.rel))
             d = float(np.hypot(z[0], z[1]))
             self._constrain(self.cur, j, z, 0.02 + 0.02 * d, 0.005 + 0.005 * d, loop=False)
+            # on to j's centre: the way from the robot to it was found clear in j's grid
+            self.trails[(self.cur, j)] = self._trail_to(old[:2], z[:2], self._t)
         self.cur = j
         self._clear = None
+        self._trail = [(self._t, self.rel[:2].copy())]
         self.stats["switches"] += 1
 
     def _new_from(self, t: float) -> None:
@@ -418,7 +433,11 @@ class LocalGridMapper(Mapper):
         parent = self.cur
         bridge = None if self._clear_to(parent, rel_c) else self._bridge(parent, rel_c)
         pose = compose(self.poses[parent], rel_c)
+        trail = self._trail
+        self.trails[(parent, len(self.locs))] = self._trail_to(rel_c[:2], rel_c[:2], t_c)
         child = self._add_location(pose, t_c, parent, rel_c)
+        back = inverse(rel_c)
+        self._trail = [(t, transform(back, xy[None])[0]) for t, xy in trail if t > t_c]
         if bridge is not None:
             self.bridges.append((parent, child, bridge))
             self.stats["bridges"] += 1
@@ -500,6 +519,7 @@ class LocalGridMapper(Mapper):
         self.cur = j
         self.filter.reset(rel_j, p.match_noise_xy, p.match_noise_yaw)
         self._clear = None
+        self._trail = [(self._t, rel_j[:2].copy())]
         self.stats["loops"] += 1
         self.stats["loops_global"] += int(global_)
         return True
@@ -559,4 +579,5 @@ class LocalGridMapper(Mapper):
         meta = {"method": self.name, "stats": dict(self.stats), "constraints": len(self.constraints),
                 "loop_closures": sum(c.loop for c in self.constraints)}
         return build_graph(self.poses, [loc.t for loc in self.locs], [loc.grid for loc in self.locs], self._field,
-                           self.constraints, self._floor_z or 0.0, self.params, meta, self.bridges)
+                           self.constraints, self._floor_z or 0.0, self.params, meta, self.bridges,
+                           self.trails)

@@ -87,18 +87,64 @@ def satellites(poses: np.ndarray, grids: Sequence[LocalGrid], field_of: Callable
     return out
 
 
+def trail_vertices(count: int, edges: list, trails: dict, poses: np.ndarray, grids: Sequence[LocalGrid], radius: float,
+                   p) -> tuple[list[tuple[int, np.ndarray]], list[tuple[int, int]]]:
+    """Vertices and edges that join each tracking link's ends where `edges` (over `count` vertices)
+    leave them in different components: along the robot's trail (parent-frame points, centre to
+    centre), each edge as long as the parent's grid keeps it clear by `radius`. The robot drove
+    there, so where no straight piece is clear the next trail point is taken as it is.
+
+    Returns ([(owner, map-frame xy)], [(a, b)]) with new vertices numbered from `count`."""
+    parent = list(range(count))
+
+    def root(a: int) -> int:
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for a, b in edges:
+        parent[root(a)] = root(b)
+    extra, new_edges = [], []
+    for (i, j), local in trails.items():
+        if root(i) == root(j):
+            continue
+        pts = transform(poses[i], local)
+        pts[0], pts[-1] = poses[i, :2], poses[j, :2]
+        at, prev = 0, i
+        while at < len(pts) - 1:
+            nxt = at + 1
+            for k in range(len(pts) - 1, at, -1):
+                if segment_free(pts[at], pts[k], (i,), poses, grids, radius, p):
+                    nxt = k
+                    break
+            if nxt == len(pts) - 1:
+                v = j
+            else:
+                v = count + len(extra)
+                extra.append((i, pts[nxt]))
+            new_edges.append((prev, v))
+            prev, at = v, nxt
+        parent.extend(range(len(parent), count + len(extra)))
+        parent[root(i)] = root(j)
+    return extra, new_edges
+
+
 def _transform_attr(frm: np.ndarray, to: np.ndarray) -> dict:
     return {"transform": [round(float(v), 5) for v in between(frm, to)]}
 
 
 def build_graph(poses: np.ndarray, times: Sequence[float], grids: Sequence[LocalGrid], field_of: Callable[[int], np.ndarray],
                 constraints: list[Constraint], floor_z: float, p, meta: dict,
-                bridges: Sequence[tuple[int, int, np.ndarray]] = ()) -> TopoGraph:
+                bridges: Sequence[tuple[int, int, np.ndarray]] = (),
+                trails: dict[tuple[int, int], np.ndarray] | None = None) -> TopoGraph:
     """The graph of `poses` (N, 3) with anchor `times`, their `grids`, and the pose graph's
     `constraints`; vertex positions and `anchor_pose`s are the poses, edge attributes the
     relative transforms (x, y, yaw of the far end in the near end's frame). `bridges`: (parent,
     child, xy in the parent's frame) vertices whose way to both was found clear in the parent's
-    grid when the child was made; they are joined to both, and to others by the edge test."""
+    grid when the child was made; they are joined to both, and to others by the edge test.
+    `trails`: per tracking link (parent, child), the way the robot drove in the parent's frame;
+    where the edges leave the two apart, vertices along it join them (`trail_vertices`)."""
     n = len(poses)
     if n == 0:
         return TopoGraph((), np.zeros((0, 3)), np.zeros(0), np.zeros((0, 2), np.int64), np.zeros(0), meta=meta)
@@ -135,6 +181,15 @@ def build_graph(poses: np.ndarray, times: Sequence[float], grids: Sequence[Local
             if chain[i, j] <= p.edge_chain * dj[j] + 2.0 and segment_free(xy, poses[j, :2], (i, j), poses, grids, strict, p):
                 edges.append((j, n + k))
                 attrs.append(_transform_attr(poses[j], here))
+    extra, extra_edges = trail_vertices(n + len(sats), edges, trails or {}, poses, grids, tolerant, p)
+    sats = sats + extra
+
+    def vpose(k: int) -> np.ndarray:
+        return poses[k] if k < n else np.array([*sats[k - n][1], poses[sats[k - n][0], 2]])
+
+    for a, b in extra_edges:
+        edges.append((a, b))
+        attrs.append(_transform_attr(vpose(a), vpose(b)))
     owners = [i for i, _ in sats]
     xy = np.vstack([poses[:, :2], np.array([s for _, s in sats]).reshape(-1, 2)])
     pos = np.column_stack([xy, np.full(len(xy), floor_z)])
