@@ -40,7 +40,7 @@ def scan_edges(world):
 
 def all_pair_edges(world):
     corners, quad = v.convex_corners(world.blocked)
-    bits = v.corner_visibility_all_pairs(world.blocked, world.clear, corners, quad)
+    bits = v.corner_visibility_all_pairs(world.blocked, world.clear, corners, v.live_sides(world.blocked, corners, quad))
     vis = np.unpackbits(bits, axis=1, count=len(corners), bitorder="little").astype(bool)
     return {(int(a), int(b)) for a, b in zip(*np.nonzero(vis))}
 
@@ -139,3 +139,37 @@ def test_segments_and_tiles_with_absurd_ends():
     world = GridWorld(OccupancyMap(g, 1.0))
     _, _, index, _ = world.visibility_graph()
     assert len(v.scan_candidates(index, 1e308, 1.0, -1, stamp, 1)[0]) == 0
+
+
+# --- corner sides and landmark bounds -------------------------------------------------------------
+def test_a_corner_walled_in_on_one_side_keeps_edges_on_the_other_only():
+    g = np.zeros((3, 3), np.uint8)
+    g[0, 0] = g[2, 0] = 1  # corner (1, 1) wraps cell (0, 0); beyond its free cell (1, 0): a wall and the border
+    corners, quad = v.convex_corners(g)
+    live = v.live_sides(g, corners, quad)
+    i = next(i for i, c in enumerate(corners) if tuple(c) == (1.0, 1.0))
+    assert quad[i] == 0 and live[i] == 1 << 1  # south-east only
+    # a path from inside that walled-in cell still bends there
+    world = GridWorld(OccupancyMap(g, 1.0))
+    d = world.shortest_path_lengths(np.array([[0.5, 1.5]]), np.array([[1.5, 0.5]]))[0]
+    assert d == pytest.approx(math.sqrt(2)) and d == pytest.approx(ref.shortest_path(g, (0.5, 1.5), (1.5, 0.5)))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_landmark_bounds_change_no_length(seed):
+    g = noisy_grid(50, 60, seed, speckle=0.05)
+    world = GridWorld(OccupancyMap(g, 1.0))
+    labels = world.regions[0]
+    region = int(np.bincount(labels.ravel())[1:].argmax()) + 1
+    cells = np.argwhere(labels == region)
+    rng = np.random.default_rng(seed)
+    pick = cells[rng.choice(len(cells), (60, 2))]
+    starts, goals = pick[:, 0, ::-1] + 0.5, pick[:, 1, ::-1] + 0.5
+    corners, quad, idx, (indptr, indices, weights) = world.visibility_graph(region)
+    lm = v.landmarks(indptr, indices, weights, 16)
+    assert np.isfinite(lm).any(axis=0).all()
+    args = (world.blocked, world.clear, idx, corners, quad, indptr, indices, weights)
+    plain = v.pair_shortest_paths(*args, np.zeros((len(corners), 0)), starts, goals)
+    bounded = v.pair_shortest_paths(*args, lm, starts, goals)
+    assert np.allclose(plain, bounded, rtol=0, atol=1e-9)
+    assert np.array_equal(np.isinf(plain), np.isinf(bounded))

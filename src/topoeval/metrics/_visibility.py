@@ -12,7 +12,12 @@ the open cone of directions shadowed by every run of blocked cells met. The scan
 visible point (it removes only open shadow cones, shrunk by a tolerance), so it returns a superset
 of the visible corners; each candidate is then confirmed with the exact segment test of `_kernels`.
 The graph is therefore the same as the all-pairs one, at a cost proportional to what each corner
-can see.
+can see. Each corner scans only the directions towards later corners (the graph is symmetric), and
+only its live sides (`live_sides`: a side walled in just beyond the corner's free cell has no edge).
+
+The pair searches are A* with, besides the straight line, landmark lower bounds (`landmarks`,
+the ALT technique): graph distances from a few corners spread over the map bound the remaining
+length through the triangle inequality, so a search no longer floods the rooms around a wall.
 
 Coordinates are continuous cell coordinates (x = col, y = row), as in `_kernels`.
 """
@@ -53,6 +58,39 @@ def convex_corners(blocked: np.ndarray, region: np.ndarray | None = None) -> tup
     j, i = np.nonzero(one)
     quad = np.where(sw[j, i], 0, np.where(se[j, i], 1, np.where(nw[j, i], 2, 3))).astype(np.int8)
     return np.column_stack([i, j]).astype(np.float64), quad
+
+
+def live_sides(blocked: np.ndarray, corners: np.ndarray, quad: np.ndarray) -> np.ndarray:
+    """(C,) uint8: the quadrants of directions (bit q for quadrant code q, as `quad`) in which a
+    shortest path bending at the corner may leave it for another corner.
+
+    A path bending at a corner wraps its blocked cell B: it has one segment in the closed quadrant
+    of each free cell F beside B (the directions tangent at the corner), and neither runs along
+    the corner's axis line away from B (that is a straight pass, or not taut). Such a segment
+    crosses F's far sides or F's far corner, so when both cells beyond F (across F's two sides away
+    from the corner) are blocked, it enters a blocked cell or a diagonal pinch, or runs between B
+    and a blocked cell, unless it ends inside F: only a start or goal can lie on that side, and the
+    visibility graph needs no edge there. A corner keeps its edges in its live quadrants only; with
+    none it is still a bend between a start and a goal in its two cells F.
+    """
+    h, w = blocked.shape
+    pad = np.ones((h + 4, w + 4), dtype=bool)
+    pad[2:-2, 2:-2] = blocked != 0
+    x = corners[:, 0].astype(np.int64)
+    y = corners[:, 1].astype(np.int64)
+    sx = np.where((quad == 0) | (quad == 2), -1, 1)  # B lies towards (sx, sy) from the corner
+    sy = np.where(quad <= 1, -1, 1)
+
+    def cell(dx, dy):  # the cell whose centre is at corner + (dx, dy) / 2, for odd dx, dy
+        return pad[y + (dy - 1) // 2 + 2, x + (dx - 1) // 2 + 2]
+
+    def bit(dx, dy):  # the quadrant code of direction signs (dx, dy), as a bit
+        return (1 << ((dx > 0).astype(np.int64) + 2 * (dy > 0).astype(np.int64))).astype(np.uint8)
+
+    # the free cell beside B across x = corner (towards (-sx, sy)) and the one across y (sx, -sy)
+    live_x = ~(cell(-3 * sx, sy) & cell(-sx, 3 * sy))
+    live_y = ~(cell(sx, -3 * sy) & cell(3 * sx, -sy))
+    return (np.where(live_x, bit(-sx, sy), 0) | np.where(live_y, bit(sx, -sy), 0)).astype(np.uint8)
 
 
 def _runs(blocked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -100,6 +138,18 @@ def _tangent(quad, dx, dy):
     if quad == 0 or quad == 3:
         return p <= 0.0
     return p >= 0.0
+
+
+@njit(cache=True, inline="always")
+def _in_live(live, dx, dy):
+    """Does direction (dx, dy) lie in one of the closed quadrants of bitmask `live`?"""
+    if live & 1 and dx <= 0.0 and dy <= 0.0:
+        return True
+    if live & 2 and dx >= 0.0 and dy <= 0.0:
+        return True
+    if live & 4 and dx <= 0.0 and dy >= 0.0:
+        return True
+    return (live & 8) != 0 and dx >= 0.0 and dy >= 0.0
 
 
 # --- the shadow-casting scan ------------------------------------------------------------------
@@ -292,17 +342,20 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
 
 
 @njit(cache=True)
-def scan_candidates(idx, px, py, quad, stamp, tag):
+def scan_candidates(idx, px, py, quads, stamp, tag, upper=False):
     """Corners possibly visible from point (px, py): a superset of those joined to it by a free
-    segment. With quad >= 0 (p is a corner with that blocked quadrant) only directions tangent at
-    p are scanned. `stamp` (C,) int64 marks corners already listed in scan `tag`; `idx` is
-    `scan_index`."""
+    segment, in the directions of the closed quadrants of bitmask `quads` (bit q for quadrant code
+    q: 0 SW, 1 SE, 2 NW, 3 NE; -1 for all). With `upper`, only directions (dx, dy) with dy > 0, or
+    dy = 0 and dx > 0 (the corners after p in `convex_corners`' row-major order, and some others).
+    `stamp` (C,) int64 marks corners already listed in scan `tag`; `idx` is `scan_index`."""
     out = np.empty(64, np.int64)
     sure = np.empty(64, np.bool_)
     n = 0
     if not (0.0 <= px <= idx[0].shape[1] and 0.0 <= py <= idx[5].shape[1]):
         return out[:0], sure[:0]  # outside the grid (or not a number): nothing is in view
     for o in range(4):
+        if upper and o == 3:
+            continue  # south: every direction has dy < 0
         if o == 0:
             pa, pb = px, py
         elif o == 1:
@@ -311,13 +364,17 @@ def scan_candidates(idx, px, py, quad, stamp, tag):
             pa, pb = py, px
         else:
             pa, pb = -py, px
-        lo, hi = -1.0 - _SLOPE_EPS, 1.0 + _SLOPE_EPS
-        if quad >= 0:
-            # in cones 0 and 2 the slope has the sign of dx * dy, in cones 1 and 3 the opposite
-            if (quad == 0 or quad == 3) == (o == 0 or o == 2):
-                hi = 0.0  # dx * dy <= 0
-            else:
-                lo = 0.0
+        # the cone's half with slope <= 0 and the one with slope >= 0, as quadrant codes
+        ql = (1, 0, 2, 0)[o]
+        qh = (3, 2, 3, 1)[o]
+        want_l = (quads >> ql) & 1
+        want_h = (quads >> qh) & 1
+        if not want_l and not want_h:
+            continue
+        lo = -1.0 - _SLOPE_EPS if want_l else 0.0
+        hi = 1.0 + _SLOPE_EPS if want_h else 0.0
+        if upper and o < 2:
+            lo = max(lo, 0.0)  # east and west: dy >= 0
         out, sure, n = _scan_cone(idx, o, pa, pb, lo, hi, out, sure, n, stamp, tag)
     return out[:n], sure[:n]
 
@@ -336,20 +393,21 @@ def _visible(blocked, clear, ax, ay, bx, by, sure):
 
 # --- the visibility graph -----------------------------------------------------------------------
 @njit(cache=True, parallel=True)
-def corner_visibility_all_pairs(blocked, clear, corners, quad):
-    """Bit-packed upper-triangular visibility among corners, for pairs tangent at both ends, by
-    testing every pair: O(C^2), kept as the check of `corner_neighbours`."""
+def corner_visibility_all_pairs(blocked, clear, corners, live):
+    """Bit-packed upper-triangular visibility among corners, for pairs whose segment lies in a live
+    quadrant at both ends (`live_sides`), by testing every pair: O(C^2), kept as the check of
+    `corner_neighbours`."""
     n = corners.shape[0]
     nbytes = (n + 7) // 8
     bits = np.zeros((n, nbytes), dtype=np.uint8)
     for a in prange(n):
         ax = corners[a, 0]
         ay = corners[a, 1]
-        qa = quad[a]
+        la = live[a]
         for b in range(a + 1, n):
             dx = corners[b, 0] - ax
             dy = corners[b, 1] - ay
-            if not _tangent(qa, dx, dy) or not _tangent(quad[b], dx, dy):
+            if not _in_live(la, dx, dy) or not _in_live(live[b], -dx, -dy):
                 continue
             if not segment_blocked_fast(blocked, clear, ax, ay, corners[b, 0], corners[b, 1]):
                 bits[a, b >> 3] |= np.uint8(1 << (b & 7))
@@ -357,8 +415,8 @@ def corner_visibility_all_pairs(blocked, clear, corners, quad):
 
 
 @njit(cache=True, parallel=True)
-def corner_neighbours(blocked, clear, idx, corners, quad, cap):
-    """For each corner a, the corners b > a it sees with a segment tangent at both ends.
+def corner_neighbours(blocked, clear, idx, corners, live, cap):
+    """For each corner a, the corners b > a it sees with a segment in a live quadrant at both ends.
 
     Returns (nb, count): nb (C, cap) int32 holds the first `cap` of them, count (C,) the number of
     them; rows with count > cap are to be redone by `corner_neighbours_of` with more room.
@@ -372,7 +430,7 @@ def corner_neighbours(blocked, clear, idx, corners, quad, cap):
         for a in range(t, n, chunks):
             ax = corners[a, 0]
             ay = corners[a, 1]
-            cands, sure = scan_candidates(idx, ax, ay, quad[a], stamp, a + 1)
+            cands, sure = scan_candidates(idx, ax, ay, live[a], stamp, a + 1, True)
             m = 0
             for j in range(cands.shape[0]):
                 b = cands[j]
@@ -380,7 +438,7 @@ def corner_neighbours(blocked, clear, idx, corners, quad, cap):
                     continue
                 dx = corners[b, 0] - ax
                 dy = corners[b, 1] - ay
-                if not _tangent(quad[b], dx, dy) or not _tangent(quad[a], dx, dy):
+                if not _in_live(live[a], dx, dy) or not _in_live(live[b], -dx, -dy):
                     continue
                 if _visible(blocked, clear, ax, ay, corners[b, 0], corners[b, 1], sure[j]):
                     if m < cap:
@@ -391,12 +449,12 @@ def corner_neighbours(blocked, clear, idx, corners, quad, cap):
 
 
 @njit(cache=True)
-def corner_neighbours_of(blocked, clear, idx, corners, quad, a, m):
+def corner_neighbours_of(blocked, clear, idx, corners, live, a, m):
     """The `m` neighbours of corner a that `corner_neighbours` counted (same rule, full list)."""
     stamp = np.zeros(corners.shape[0], np.int64)
     ax = corners[a, 0]
     ay = corners[a, 1]
-    cands, sure = scan_candidates(idx, ax, ay, quad[a], stamp, 1)
+    cands, sure = scan_candidates(idx, ax, ay, live[a], stamp, 1, True)
     out = np.empty(m, np.int32)
     k = 0
     for j in range(cands.shape[0]):
@@ -405,7 +463,7 @@ def corner_neighbours_of(blocked, clear, idx, corners, quad, a, m):
             continue
         dx = corners[b, 0] - ax
         dy = corners[b, 1] - ay
-        if not _tangent(quad[b], dx, dy) or not _tangent(quad[a], dx, dy):
+        if not _in_live(live[a], dx, dy) or not _in_live(live[b], -dx, -dy):
             continue
         if _visible(blocked, clear, ax, ay, corners[b, 0], corners[b, 1], sure[j]):
             out[k] = b
@@ -413,17 +471,92 @@ def corner_neighbours_of(blocked, clear, idx, corners, quad, a, m):
     return out[:k]
 
 
+@njit(cache=True)
+def graph_distances(indptr, indices, weights, source):
+    """Dijkstra on the visibility graph from one corner, ignoring tautness: (C,) lengths, inf
+    where unreachable."""
+    n = indptr.shape[0] - 1
+    dist = np.full(n, np.inf)
+    dist[source] = 0.0
+    hk = np.empty(indices.shape[0] + 1, dtype=np.float64)
+    hv = np.empty(indices.shape[0] + 1, dtype=np.int64)
+    size = _heap_push(hk, hv, 0, 0.0, source)
+    while size > 0:
+        d, c, size = _heap_pop(hk, hv, size)
+        if d > dist[c]:
+            continue
+        for e in range(indptr[c], indptr[c + 1]):
+            nb = indices[e]
+            nd = d + weights[e]
+            if nd < dist[nb]:
+                dist[nb] = nd
+                size = _heap_push(hk, hv, size, nd, nb)
+    return dist
+
+
 @njit(cache=True, parallel=True)
-def pair_shortest_paths(blocked, clear, idx, corners, quad, indptr, indices, weights, starts, goals):
+def _distances_from(indptr, indices, weights, sources, out, col):
+    for i in prange(sources.shape[0]):
+        out[:, col + i] = graph_distances(indptr, indices, weights, sources[i])
+
+
+def landmarks(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray, k: int) -> np.ndarray:
+    """(C, k) graph distances from k landmark corners spread farthest-first over the graph (a
+    corner unreachable from every landmark so far counts as farthest), for `pair_shortest_paths`'
+    lower bounds. Deterministic: the first landmark is the corner farthest from corner 0."""
+    n = len(indptr) - 1
+    out = np.full((n, k), np.inf)
+    if n == 0 or k == 0:
+        return out
+    far = graph_distances(indptr, indices, weights, 0)
+    for col in range(k):
+        src = int(np.argmax(np.where(np.isfinite(far), far, np.inf)))
+        out[:, col] = graph_distances(indptr, indices, weights, src)
+        far = out[:, col] if col == 0 else np.minimum(far, out[:, col])
+        if not far.max() > 0:  # every corner is a landmark already
+            out[:, col + 1:] = out[:, col:col + 1]
+            break
+    return out
+
+
+@njit(cache=True, inline="always")
+def _bound(lm, dg, hc, c, gx, gy, cx, cy):
+    """Lower bound on the remaining length from corner c to the goal: the straight line, and for
+    each landmark L, D(L, goal) - d(L, c) (triangle inequality on graph distances). Cached in hc."""
+    h = hc[c]
+    if h >= 0.0:
+        return h
+    h = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
+    for j in range(lm.shape[1]):
+        d = lm[c, j]
+        if d < np.inf:
+            b = dg[j] - d
+            if b > h:
+                h = b
+    hc[c] = h
+    return h
+
+
+@njit(cache=True, parallel=True)
+def pair_shortest_paths(blocked, clear, idx, corners, quad, indptr, indices, weights, lm, starts, goals):
     """Exact any-angle shortest path length for each (start, goal) pair (cell units; inf if none).
 
     A* on the visibility graph (CSR: indptr, indices, weights) of the convex corners, going on
-    from a corner only along edges that keep the path taut there (`_taut`). The start is joined lazily to the corners its scan lists, in increasing order of |s-c| + |c-g| (the least
-    cost of a path through c), and only while that is below the best path found; whether a corner
-    sees the goal is tested when the corner is settled, and only for corners the goal's scan lists.
+    from a corner only along edges that keep the path taut there (`_taut`). The start is joined
+    lazily to the corners its scan lists, in increasing order of |s-c| + h(c), and only while that
+    is below the best path found; whether a corner sees the goal is tested when the corner is
+    settled, and only for corners the goal's scan lists.
+
+    h is the larger of the straight line to the goal and the landmark bounds D(L, g) - d(L, c),
+    where lm (C, K) holds the graph distances d(L, .) from K landmarks and D(L, g) is the least
+    d(L, c) + |c - g| over the corners c the goal's scan lists that are tangent towards it (a
+    superset of the corners the search may finish through). Both bounds are consistent along
+    graph edges, so the first time a corner is settled its distance is final, and the search is
+    exact.
     """
     n = corners.shape[0]
     m = starts.shape[0]
+    nl = lm.shape[1]
     out = np.full(m, np.inf)
     for i in prange(m):
         sx, sy = starts[i, 0], starts[i, 1]
@@ -439,18 +572,25 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, indptr, indices, wei
         if cand_s.shape[0] == 0 or cand_g.shape[0] == 0:
             continue
         # stamp 2 marks the goal's candidates, 3 those its scan is sure about
+        dg = np.full(nl, np.inf)
         for j in range(cand_g.shape[0]):
-            stamp[cand_g[j]] = 3 if sure_g[j] else 2
-        hg = np.empty(n)
-        for c in range(n):
-            hg[c] = math.sqrt((gx - corners[c, 0]) ** 2 + (gy - corners[c, 1]) ** 2)
+            c = cand_g[j]
+            stamp[c] = 3 if sure_g[j] else 2
+            cx, cy = corners[c, 0], corners[c, 1]
+            if _tangent(quad[c], gx - cx, gy - cy):
+                r = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
+                for k in range(nl):
+                    if lm[c, k] + r < dg[k]:
+                        dg[k] = lm[c, k] + r
+        hc = np.full(n, -1.0)
         ns = cand_s.shape[0]
         ds = np.empty(ns)
         fs = np.empty(ns)
         for j in range(ns):
             c = cand_s[j]
-            ds[j] = math.sqrt((sx - corners[c, 0]) ** 2 + (sy - corners[c, 1]) ** 2)
-            fs[j] = ds[j] + hg[c]
+            cx, cy = corners[c, 0], corners[c, 1]
+            ds[j] = math.sqrt((sx - cx) ** 2 + (sy - cy) ** 2)
+            fs[j] = ds[j] + _bound(lm, dg, hc, c, gx, gy, cx, cy)
         order = np.argsort(fs)
         nxt = 0  # next start candidate in `order`
         dist = np.full(n, np.inf)
@@ -471,7 +611,7 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, indptr, indices, wei
                 if f > top or f >= best:
                     break
                 nxt += 1
-                if not _tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]):
+                if f == np.inf or not _tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]):
                     continue
                 if ds[j] < dist[c] and _visible(blocked, clear, sx, sy, corners[c, 0], corners[c, 1], sure_s[j]):
                     dist[c] = ds[j]
@@ -492,18 +632,23 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, indptr, indices, wei
             ix = cx - (sx if p < 0 else corners[p, 0])
             iy = cy - (sy if p < 0 else corners[p, 1])
             qc = quad[c]
-            if stamp[c] >= 2 and dc + hg[c] < best and _tangent(qc, gx - cx, gy - cy) \
-                    and _taut(qc, ix, iy, gx - cx, gy - cy):
-                if _visible(blocked, clear, gx, gy, cx, cy, stamp[c] == 3):
-                    best = dc + hg[c]
+            if stamp[c] >= 2:
+                hg = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
+                if dc + hg < best and _tangent(qc, gx - cx, gy - cy) and _taut(qc, ix, iy, gx - cx, gy - cy):
+                    if _visible(blocked, clear, gx, gy, cx, cy, stamp[c] == 3):
+                        best = dc + hg
             for e in range(indptr[c], indptr[c + 1]):
                 nb = indices[e]
                 if done[nb]:
                     continue
                 nd = dc + weights[e]
-                if nd < dist[nb] and _taut(qc, ix, iy, corners[nb, 0] - cx, corners[nb, 1] - cy):
-                    dist[nb] = nd
-                    pred[nb] = c
-                    size = _heap_push(hk, hv, size, nd + hg[nb], nb)
+                if nd < dist[nb]:
+                    bx, by = corners[nb, 0], corners[nb, 1]
+                    if _taut(qc, ix, iy, bx - cx, by - cy):
+                        h = _bound(lm, dg, hc, nb, gx, gy, bx, by)
+                        if h < np.inf:
+                            dist[nb] = nd
+                            pred[nb] = c
+                            size = _heap_push(hk, hv, size, nd + h, nb)
         out[i] = best
     return out

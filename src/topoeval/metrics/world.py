@@ -13,6 +13,9 @@ from . import _kernels as k
 from . import _visibility as v
 
 # 4-connectivity: free regions never connect through a diagonal pinch
+#: landmarks for the path searches' lower bounds (`_visibility.landmarks`)
+LANDMARKS = 16
+
 _FOUR = ndimage.generate_binary_structure(2, 1)
 
 
@@ -93,17 +96,19 @@ class GridWorld:
         if key not in self._cache:
             mask = None if region is None else self.regions[0] == region
             corners, quad = v.convex_corners(self.blocked, mask)
+            live = v.live_sides(self.blocked, corners, quad)
             idx = v.scan_index(self.blocked, corners)
             n = len(corners)
             if n:
                 cap = 32
-                nb, count = v.corner_neighbours(self.blocked, self.clear, idx, corners, quad, cap)
+                nb, count = v.corner_neighbours(self.blocked, self.clear, idx, corners, live, cap)
                 keep = np.arange(cap)[None, :] < np.minimum(count, cap)[:, None]
                 a = np.repeat(np.arange(n), np.minimum(count, cap))
                 b = nb[keep].astype(np.int64)
                 over = np.flatnonzero(count > cap)
                 if len(over):
-                    extra = [v.corner_neighbours_of(self.blocked, self.clear, idx, corners, quad, int(i), int(count[i]))
+                    extra = [v.corner_neighbours_of(self.blocked, self.clear, idx, corners, live, int(i),
+                                                 int(count[i]))
                              for i in over]
                     a = np.r_[a[~np.isin(a, over)], np.repeat(over, count[over])]
                     b = np.r_[b[~np.isin(np.repeat(np.arange(n), np.minimum(count, cap)), over)],
@@ -122,6 +127,9 @@ class GridWorld:
         if len(starts) == 0:
             return np.zeros(0)
         corners, quad, idx, (indptr, indices, weights) = self.visibility_graph(region)
+        key = ("landmarks", region)
+        if key not in self._cache:
+            self._cache[key] = v.landmarks(indptr, indices, weights, LANDMARKS)
         d = v.pair_shortest_paths(self.blocked, self.clear, idx, corners, quad, indptr, indices, weights,
-                                  self.to_cells(starts), self.to_cells(goals))
+                                  self._cache[key], self.to_cells(starts), self.to_cells(goals))
         return d * self.map.resolution
