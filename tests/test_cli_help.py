@@ -80,4 +80,4 @@ def test_old_spellings_still_work(tmp_path):
     assert rc == 1 and "none.episode" in err  # -m still names the mapper here; the missing episode is the error
     rc, _, err, _ = run_cli(["map", "-e", str(tmp_path / "none.episode"), "-o", str(tmp_path / "g.json")], tmp_path,
                             timeout=60)
-    assert rc == 1 and "--method" in err
+    assert rc == 2 and "--method" in err

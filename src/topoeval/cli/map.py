@@ -32,8 +32,8 @@ def register(app: typer.Typer) -> None:
         from ._common import progress
 
         method = either("--method", method, None, "-m", method_m)
-        if not method:
-            raise TopoevalError("map needs --method NAME (see topoeval methods)")
+        if not method:  # a usage error (exit 2), as when a required option is missing
+            raise typer.BadParameter("a mapper name is required (see topoeval methods)", param_hint="'--method'")
         params = {}
         for item in [*param, *param_p]:
             key, sep, value = item.partition("=")
