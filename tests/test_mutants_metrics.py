@@ -30,3 +30,88 @@ def test_se3_reconstruction_with_seven_number_anchor_poses():
     assert mode == "se3+anchor_poses"
     # a: robot y (0, 1, 0) turned about x is world z: (1, 2, 3) + (0, 0, 1); b: robot y at (5, 0, 0)
     np.testing.assert_allclose(pos, [[1.0, 2.0, 4.0], [5.0, 1.0, 0.0]], atol=1e-12)
+
+
+# --- SPL's cap: a leg sum shorter than the true path ---------------------------------------------
+def test_spl_is_capped_when_the_legs_cut_through_a_wall():
+    from topoeval.metrics.navigation import NavPairs, navigate
+    from topoeval.metrics.world import GridWorld
+    from worlds import two_rooms
+
+    # two vertices beside the wall x in [5, 6] of the left room; the start below them, the goal
+    # beyond the wall: start -> u 0.4, u -> v 1, v -> goal 1.6 straight through the wall
+    w = GridWorld(two_rooms())
+    start, goal = np.array([[4.5, 0.5]]), np.array([[6.5, 1.5]])
+    # the true path goes round the door jambs (5, 2) and (6, 2)
+    gt = math.hypot(0.5, 1.5) + 1.0 + math.hypot(0.5, 0.5)
+    assert w.shortest_path_lengths(start, goal)[0] == pytest.approx(gt, abs=1e-9)
+    g = TopoGraph.from_lists([("u", (4.9, 0.5)), ("v", (4.9, 1.5))], [("u", "v")], frame="ground_truth")
+    out = navigate(w, g.positions, g.edges, np.zeros(1, bool), NavPairs(start, goal, np.array([gt]), 25))
+    assert out.success[0] and out.start_vertex[0] == 0 and out.goal_vertex[0] == 1
+    assert out.graph_lengths[0] == pytest.approx(1.0)
+    assert 0.4 + 1.0 + 1.6 < gt  # the leg sum is shorter than the true path, so only the cap keeps SPL at 1
+    assert out.spl[0] == 1.0
+    # the strict variant refuses the leg through the wall
+    assert not out.success_strict[0] and out.spl_strict[0] == 0.0 and out.strict_reason[0] == "leg_blocked"
+
+
+# --- unknown cells ---------------------------------------------------------------------------------
+def corridor_with_unknown_cell():
+    from topoeval.maps import UNKNOWN, OccupancyMap
+    from worlds import corridor
+
+    g = corridor().grid.copy()
+    g[1, 5] = UNKNOWN  # the corridor cell x in [5, 6]
+    return OccupancyMap(g, 1.0)
+
+
+@pytest.mark.filterwarnings("ignore:.*regions")  # the unknown cell splits the corridor in two
+@pytest.mark.parametrize("unknown_as, crossing, regions, length", [("occupied", 1, 2, math.inf), ("free", 0, 1, 9.0)])
+def test_unknown_cells_count_as_asked(unknown_as, crossing, regions, length):
+    from topoeval.config import EvalConfig
+    from topoeval.metrics import evaluate
+    from topoeval.metrics.world import GridWorld
+
+    m = corridor_with_unknown_cell()
+    w = GridWorld(m, unknown_as)
+    assert w.raw_regions[1] == regions
+    assert w.shortest_path_lengths(np.array([[0.5, 1.5]]), np.array([[9.5, 1.5]]))[0] == length
+    g = TopoGraph.from_lists([(i, (x, 1.5)) for i, x in enumerate((0.5, 2.5, 4.5, 6.5, 8.5))],
+                             [(i, i + 1) for i in range(4)], frame="ground_truth")
+    r = evaluate(g, m, config=EvalConfig(nav_pairs=0, run_height_sweep="never", unknown_as=unknown_as))
+    # one of the four edges, 4.5 -> 6.5, crosses the unknown cell
+    assert r["p_obstacle"] == crossing / 4
+
+
+def test_unknown_cells_are_occupied_by_default():
+    from topoeval.config import EvalConfig
+    from topoeval.metrics.world import GridWorld
+
+    assert EvalConfig().unknown_as == "occupied"
+    assert GridWorld(corridor_with_unknown_cell()).raw_blocked[1].tolist() == [0] * 5 + [1] + [0] * 4
+
+
+# --- coverage radius: the boundary is inclusive -----------------------------------------------------
+try:
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+except ImportError:  # pragma: no cover
+    given = None
+
+
+if given is not None:
+    @settings(max_examples=40, deadline=None)
+    @given(st.integers(0, 7), st.integers(0, 7), st.sampled_from([(1, 0), (2, 0), (3, 0), (3, 4), (0, 5)]))
+    def test_coverage_radius_boundary_cells_are_covered(i, j, offset):
+        """On an open 8 x 8 map of 1 m cells a viewpoint at a cell centre covers exactly the cells whose
+        centres are at most the radius away; radii equal to a centre distance (3-4-5) test the edge."""
+        from topoeval.maps import OccupancyMap
+        from topoeval.metrics.connectivity import coverage_mask
+        from topoeval.metrics.world import GridWorld
+
+        radius = float(math.hypot(*offset))  # exact: 1, 2, 3, 5, 5
+        w = GridWorld(OccupancyMap(np.zeros((8, 8), np.uint8), 1.0))
+        got = coverage_mask(w, np.array([[j + 0.5, i + 0.5]]), np.ones((8, 8), bool), radius)
+        rows, cols = np.mgrid[0:8, 0:8]
+        expected = (rows - i) ** 2 + (cols - j) ** 2 <= int(radius) ** 2  # integer arithmetic: no rounding
+        assert np.array_equal(got, expected)
