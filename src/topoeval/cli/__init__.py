@@ -19,6 +19,7 @@ import sys
 import typer
 
 from ..errors import TopoevalError
+from ._common import FLAG, help_option
 
 # command modules, in the order `topoeval --help` lists them
 _COMMANDS = ("example", "eval", "plot", "config", "bench", "simulate", "episode", "map", "convert", "formats",
@@ -30,6 +31,7 @@ app = typer.Typer(
     help="Benchmark topological maps for indoor robot navigation.",
     no_args_is_help=True,
     add_completion=False,
+    add_help_option=False,
     pretty_exceptions_enable=False,
 )
 
@@ -45,7 +47,8 @@ def _print_version(value: bool) -> None:
 @app.callback()
 def _root(
     version: bool = typer.Option(False, "--version", help="Print the version and exit.", is_eager=True,
-                                 callback=_print_version, expose_value=False),
+                                 callback=_print_version, expose_value=False, metavar=FLAG),
+    _help: bool = help_option(),
 ) -> None:
     pass
 
