@@ -201,22 +201,25 @@ def run(name: str, m: OccupancyMap, n_vertices: int, n_edges: int, n_pairs: int,
     graph = random_graph(m, n_vertices, n_edges)
     cfg = EvalConfig(nav_pairs=n_pairs, run_height_sweep="never")
     evaluate(graph, m, config=cfg.replace(nav_pairs=5))  # compile / load the kernels outside the timing
-    times = []
+    times, cpus = [], []
     for _ in range(3):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         result = evaluate(graph, m, config=cfg)
         times.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
     best = min(times)
     print(f"\n== {name}: {m.width}x{m.height} cells at {m.resolution} m, {graph.num_vertices} vertices, "
           f"{graph.num_edges} edges, {n_pairs} pairs")
     for k, v in result.timings.items():
         print(f"  {k:<24} {v:8.3f} s")
-    print(f"  whole evaluation (best of 3) {best:.3f} s   (runs: {', '.join(f'{t:.3f}' for t in times)})")
+    print(f"  whole evaluation (best of 3) {best:.3f} s wall, {min(cpus):.3f} s CPU "
+          f"(runs: {', '.join(f'{t:.3f}' for t in times)} s wall)")
     print("  values: " + ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in result.values.items()))
+    c0 = time.process_time()
     base, timed = baseline_seconds(m, graph, result.details["pairs"], n_pairs, budget_s)
     print(f"  baseline (8-connected A* per pair, Bresenham per edge): {base:.1f} s extrapolated "
-          f"from {timed} pairs = {base / n_pairs:.3f} s per pair")
-    print(f"  speed-up: {base / best:,.0f}x")
+          f"from {timed} pairs = {base / n_pairs:.3f} s per pair ({time.process_time() - c0:.1f} s CPU timed)")
+    print(f"  speed-up: {base / best:,.0f}x wall, {base / min(cpus):,.0f}x CPU")
 
 
 def main() -> None:

@@ -103,3 +103,71 @@ def test_console_script_runs():
 def test_graph_options_reach_the_reader(example, capsys):
     assert main(["eval", *eval_args(example), "--graph-option", "topic=/graph"]) == 1
     assert "takes no option 'topic'" in capsys.readouterr().err
+
+
+# --- several graphs, and the scored region, through the installed executable -----------------------
+def _run(args, cwd):
+    from test_hostile_inputs import run_cli
+
+    rc, out, err, _ = run_cli(args, cwd)
+    return rc, out, err
+
+
+def test_eval_compares_several_graphs_in_one_table(example, tmp_path):
+    other = tmp_path / "b" / "graph.json"
+    other.parent.mkdir()
+    other.write_bytes((example / "graph.json").read_bytes())
+    args = eval_args(example) + ["--graph", str(other), "--set", "nav_pairs=100", "--out", str(tmp_path / "res")]
+    rc, out, err = _run(["eval", *args], tmp_path)
+    assert rc == 0, err
+    header = next(line for line in out.splitlines() if "metric" in line)
+    assert "graph-1" in header and "graph-2" in header and "unit" in header
+    success = next(line for line in out.splitlines() if "Success " in line and "strict" not in line)
+    values = [c.strip() for c in success.split("│") if c.strip()][1:3]
+    assert values[0] == values[1]  # the same graph twice: the same values, from one ground truth
+    files = sorted(p.name for p in (tmp_path / "res").iterdir())
+    assert files == ["graph-1.json", "graph-2.json"]
+    a, b = (json.loads((tmp_path / "res" / f).read_text()) for f in files)
+    assert a["inputs"]["graph"] != b["inputs"]["graph"] and a["metrics"] == b["metrics"]
+
+
+def test_eval_refuses_a_wrong_number_of_estimated_trajectories(example, tmp_path):
+    args = eval_args(example) + ["--graph", str(example / "graph.json"), "--graph", str(example / "graph.json"),
+                                 "--est-traj", str(example / "est.tum")]
+    rc, _, err = _run(["eval", *args], tmp_path)
+    assert rc == 1 and err.count("\n") == 1 and "--est-traj given 2 times for 3 graphs" in err
+
+
+def _split_map(folder):
+    import numpy as np
+
+    from topoeval.maps import OccupancyMap, save_map
+
+    g = np.zeros((20, 40), np.uint8)
+    g[:, 24] = 1  # a wall: region 1 is x < 1.2 m (480 cells), region 2 beyond (300 cells)
+    return save_map(OccupancyMap(g, 0.05), folder / "split.yaml")
+
+
+def test_eval_names_the_scored_region_of_a_split_map(tmp_path):
+    from topoeval.graph import TopoGraph
+    from topoeval.graphio import save_graph
+
+    m = _split_map(tmp_path)
+    save_graph(TopoGraph.from_lists([(0, (0.1, 0.1)), (1, (0.3, 0.1))], [(0, 1)], frame="ground_truth"),
+               tmp_path / "g.json")
+    base = ["eval", "--map", str(m), "--graph", str(tmp_path / "g.json"), "--set", "nav_pairs=20"]
+    rc, out, err = _run(base, tmp_path)
+    assert rc == 0, err
+    assert err.count("\n") == 1 and err.startswith("warning: ") and "split into 2 regions" in err and "62%" in err
+    assert "scored free space: region 1 (largest)" in out
+    rc, out, err = _run(base + ["--region", "2"], tmp_path)
+    assert rc == 0 and err == "" and "scored free space: region 2" in out and "38%" in out
+    rc, out, err = _run(base + ["--region", "all"], tmp_path)
+    assert rc == 0 and err == "" and "all regions" in out
+    rc, _, err = _run(base + ["--region", "1.5,0.5"], tmp_path)
+    assert rc == 0 and err == ""
+    for bad, message in (("7", "region 7 does not exist"), ("nowhere", "region must be auto, largest, all")):
+        rc, _, err = _run(base + ["--region", bad], tmp_path)
+        assert rc == 1 and err.count("\n") == 1 and message in err
+    rc, _, err = _run(base + ["--region", "2", "--set", "region=1"], tmp_path)
+    assert rc == 1 and "same setting" in err

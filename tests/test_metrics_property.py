@@ -3,10 +3,12 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import reference as ref
 from topoeval.config import EvalConfig
+from topoeval.errors import InputError
 from topoeval.graph import TopoGraph
 from topoeval.maps import OccupancyMap
 from topoeval.metrics import consistency, evaluate
@@ -123,11 +125,13 @@ def test_consistency_matches_double_loop(n, data):
 def test_success_and_spl(wg):
     m, graph = wg
     cfg = EvalConfig(nav_pairs=4, seed=1, run_height_sweep="never")
+    labels = ref.regions4(m.grid)
+    if labels.max() == 0 or np.bincount(labels.ravel())[1:].max() < 2:  # nothing to draw pairs from: refused
+        with pytest.raises(InputError, match="fewer than 2 free cells"):
+            evaluate(graph, m, config=cfg)
+        return
     r = evaluate(graph, m, config=cfg)
     pairs = r.details["pairs"]
-    if len(pairs.starts) == 0:
-        assert r["success"] == 0
-        return
     gt = [ref.shortest_path(m.grid, tuple(s), tuple(g)) for s, g in zip(pairs.starts, pairs.goals)]
     assert np.allclose(pairs.gt_lengths, gt)
     if graph.num_vertices == 0:

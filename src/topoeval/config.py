@@ -63,6 +63,33 @@ def _number(name: str, v: Any, integer: bool, label: str | None = None) -> float
     return v
 
 
+_REGION_WORDS = ("auto", "largest", "all")
+
+
+def _region(v: Any) -> int | str:
+    """A `region` value: one of _REGION_WORDS, a region number >= 1, or a point "x,y" (metres)."""
+    bad = TopoevalError(f"config: region must be auto, largest, all, a region number (1 = the largest) or a point "
+                        f"x,y in metres, got {v!r}")
+    if isinstance(v, str) and v.strip() in _REGION_WORDS:
+        return v.strip()
+    if isinstance(v, str) and v.strip().isdigit():
+        v = int(v.strip())
+    if isinstance(v, int) and not isinstance(v, bool):
+        if v < 1:
+            raise bad
+        return v
+    if isinstance(v, str):
+        v = v.split(",")
+    if isinstance(v, (list, tuple)) and len(v) == 2:
+        try:
+            x, y = (float(c) for c in v)
+        except (TypeError, ValueError):
+            raise bad from None
+        if math.isfinite(x) and math.isfinite(y) and not any(isinstance(c, bool) for c in v):
+            return ",".join(repr(c).removesuffix(".0") for c in (x, y))
+    raise bad
+
+
 def _check(name: str, v: Any) -> Any:
     """One configuration value, validated and normalised (see `_RANGES`, `_CHOICES`)."""
     if name in _CHOICES:
@@ -83,6 +110,8 @@ def _check(name: str, v: Any) -> Any:
         return v
     if name == "height_threshold" and v is None:
         return None
+    if name == "region":
+        return _region(v)
     if name in _RANGES:
         return _number(name, v, integer=name in ("min_component_size", "nav_pairs", "seed", "worst_pairs"))
     return v
@@ -124,6 +153,10 @@ class EvalConfig:
     outside_vertices: Literal["error", "allow"] = "error"
     #: how many worst-consistency pairs the diagnostics list
     worst_pairs: int = 20
+    #: the free region coverage and navigation score: auto (those the ground-truth trajectory passes
+    #: through; without one the largest, with a warning when there are others), largest, all, a
+    #: region number (1 = the largest) or a point "x,y" in metres
+    region: int | str = "auto"
 
     def __post_init__(self) -> None:
         for f in fields(self):

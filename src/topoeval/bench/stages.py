@@ -56,6 +56,29 @@ def _precomputed(method: str, scene: str, condition: str):
     return load_graph(graphs[0]), (read_tum(tum) if tum.exists() else None)
 
 
+def ground_truth_stage(store: Store, spec: BenchSpec, scene: str, seed: int, ekey: str, episode, timings: dict):
+    """The episode's ground truth (scored region, navigation pairs and their lengths), shared by
+    every method and condition of the scene: read from the store, or built and stored."""
+    from ..errors import TopoevalError
+    from ..metrics.ground_truth import SETTINGS, GroundTruth, build_ground_truth
+
+    cfg = spec.eval
+    tkey = key_of("ground-truth", ekey, {k: cfg.to_dict()[k] for k in SETTINGS}, __version__)
+    tpath = store.path("ground_truth", f"{safe(scene)}-s{seed}-{tkey}.npz")
+    if tpath.exists():
+        try:
+            truth = GroundTruth.load(tpath, episode.gt_map)
+            truth.check(episode.gt_map, cfg, episode.gt_trajectory().positions[:, :2])
+            return truth
+        except TopoevalError:
+            pass  # damaged or stale: built again below
+    t0 = time.perf_counter()
+    truth = build_ground_truth(episode.gt_map, cfg, episode.gt_trajectory())
+    timings["ground_truth"] = time.perf_counter() - t0
+    truth.save(tpath)
+    return truth
+
+
 def case_id(scene: str, method: str, condition: str, seed: int) -> str:
     return f"{unique_name(scene)}__{method_label(method)}__{condition}__s{seed}"
 
@@ -103,10 +126,11 @@ def case_stage(root: str, spec: BenchSpec, scene: str, method: str, condition: s
         if vpath.exists() and (opath.exists() or not spec.overlays):
             result = EvalResult.load(vpath)
         else:
+            truth = ground_truth_stage(store, spec, scene, seed, ekey, episode, timings)
             t0 = time.perf_counter()
             result = evaluate(graph, episode.gt_map, episode.gt_trajectory(), est, spec.eval,
                               inputs={"scene": scene, "method": method, "condition": condition, "seed": seed,
-                                      "episode": str(ep_path)})
+                                      "episode": str(ep_path)}, ground_truth=truth)
             timings["evaluate"] = time.perf_counter() - t0
             if spec.overlays:
                 from ..plot import plot_result

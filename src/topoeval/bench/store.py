@@ -4,6 +4,7 @@
       spec.json                 the resolved benchmark (config, versions, seeds)
       cache/episodes/*.episode  simulated episodes, one per (scene, seed, sensor, noise, length)
       cache/graphs/*.json       mapper outputs, one per (episode, method, parameters, poses)
+      cache/ground_truth/*.npz  scored region and navigation pairs, one per (episode, the settings they use)
       cache/evals/*.json        evaluation results, one per (graph, evaluation config)
       cache/overlays/*.png      graph overlays, beside their evaluation
       cases/*.json              one record per case: status, keys, values or the error

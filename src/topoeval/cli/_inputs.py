@@ -22,15 +22,28 @@ FREE_T = typer.Option(None, "--free-thresh", help="Override the map's free_thres
 OCC_T = typer.Option(None, "--occupied-thresh", help="Override the map's occupied_thresh.")
 
 
+def load_graph_input(graph_path: Path, graph_format: Optional[str], graph_options: Optional[list[str]] = None):
+    """A graph file and the reader options it was read with (from `--graph-option key=value`)."""
+    import yaml
+
+    from ..errors import TopoevalError
+    from ..graphio import load_graph
+
+    options = {}
+    for item in graph_options or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise TopoevalError(f"--graph-option must look like key=value, got {item!r}")
+        options[key.strip()] = yaml.safe_load(value)
+    return load_graph(graph_path, graph_format, **options), options
+
+
 def load_inputs(map_path: Path, graph_path: Path, graph_format: Optional[str], gt: Optional[Path], est: Optional[Path],
                 config: Optional[Path], overrides: Optional[list[str]], resolution: Optional[float],
                 origin: Optional[str], grey_as: str, free_thresh: Optional[float], occupied_thresh: Optional[float],
                 graph_options: Optional[list[str]] = None):
-    import yaml
-
     from ..config import load_config
     from ..errors import TopoevalError
-    from ..graphio import load_graph
     from ..maps import load_map
     from ..trajectory import read_tum
 
@@ -47,13 +60,7 @@ def load_inputs(map_path: Path, graph_path: Path, graph_format: Optional[str], g
     cfg = load_config(config, overrides or [])
     occ_map = load_map(map_path, resolution=resolution, origin=org, unknown_as=grey_as,  # type: ignore[arg-type]
                        free_thresh=free_thresh, occupied_thresh=occupied_thresh)
-    options = {}
-    for item in graph_options or []:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise TopoevalError(f"--graph-option must look like key=value, got {item!r}")
-        options[key.strip()] = yaml.safe_load(value)
-    graph = load_graph(graph_path, graph_format, **options)
+    graph, options = load_graph_input(graph_path, graph_format, graph_options)
     gt_traj = read_tum(gt) if gt else None
     est_traj = read_tum(est) if est else None
     inputs = {"map": str(map_path), "graph": str(graph_path), "graph_format": graph_format or "auto", "graph_options": options,

@@ -23,40 +23,56 @@ class NavPairs:
     region_cells: int
 
 
-def sample_pairs(world: GridWorld, n: int, seed: int, gt_positions: np.ndarray | None) -> NavPairs:
-    """`n` start-goal pairs at the centres of distinct random free cells of one free region.
+def draw_pairs(world: GridWorld, labels: np.ndarray, n: int, seed: int) -> NavPairs:
+    """`n` start-goal pairs at the centres of two distinct random free cells of one free region
+    (labels of `world.regions`, the map used for paths), with their exact shortest path lengths.
 
-    The region is the one (of the map used for paths, inflated or not) holding most ground-truth
-    poses, or the largest one without a trajectory. Cached on the world per (n, seed).
+    With one label, both cells are drawn from that region. With several, the start is drawn from
+    all their cells and the goal from the start's region (regions of one cell are left out).
     """
-    key = ("pairs", n, seed, None if gt_positions is None else gt_positions.tobytes())
-    if key in world._cache:
-        return world._cache[key]
-    labels, count = world.regions
-    region = 0
-    if count:
-        if gt_positions is not None and len(gt_positions):
-            ids = world.region_at(gt_positions)
-            ids = ids[ids > 0]
-            if len(ids):
-                region = int(np.bincount(ids).argmax())
-        if region == 0:
-            region = int(np.bincount(labels.ravel())[1:].argmax()) + 1
-    cells = np.argwhere(labels == region) if region else np.zeros((0, 2), np.int64)
-    if n == 0 or len(cells) < 2:
-        empty = np.zeros((0, 2))
-        pairs = NavPairs(empty, empty, np.zeros(0), len(cells))
-    else:
+    grid = world.regions[0]
+    labels = np.asarray(labels, np.int64)
+    if len(labels) == 1:
+        cells = np.argwhere(grid == labels[0]) if labels[0] > 0 else np.zeros((0, 2), np.int64)
+        if n == 0 or len(cells) < 2:
+            empty = np.zeros((0, 2))
+            return NavPairs(empty, empty, np.zeros(0), len(cells))
         rng = np.random.default_rng(seed)
         a = rng.integers(0, len(cells), n)
         b = rng.integers(0, len(cells) - 1, n)
         b = np.where(b >= a, b + 1, b)  # a different cell than the start
         starts = world.map.cell_centers(cells[a, 0], cells[a, 1])
         goals = world.map.cell_centers(cells[b, 0], cells[b, 1])
-        lengths = world.shortest_path_lengths(starts, goals, region)
-        pairs = NavPairs(starts, goals, lengths, len(cells))
-    world._cache[key] = pairs
-    return pairs
+        return NavPairs(starts, goals, world.shortest_path_lengths(starts, goals, int(labels[0])), len(cells))
+    sizes = np.bincount(grid.ravel(), minlength=int(grid.max()) + 1)
+    keep = labels[(labels > 0) & (sizes[np.clip(labels, 0, None)] >= 2)] if len(labels) else labels
+    mask = np.isin(grid, keep)
+    cells = np.argwhere(mask)
+    if n == 0 or len(cells) < 2:
+        empty = np.zeros((0, 2))
+        return NavPairs(empty, empty, np.zeros(0), len(cells))
+    lab = grid[cells[:, 0], cells[:, 1]]
+    order = np.argsort(lab, kind="stable")  # the cells of each region, contiguous
+    first = np.searchsorted(lab[order], lab)  # where each cell's region begins in `order`
+    rank = np.empty(len(cells), np.int64)
+    rank[order] = np.arange(len(cells)) - np.searchsorted(lab[order], lab[order])
+    rng = np.random.default_rng(seed)
+    a = rng.integers(0, len(cells), n)
+    size = sizes[lab[a]]
+    b = rng.integers(0, size - 1)
+    b = np.where(b >= rank[a], b + 1, b)
+    b = order[first[a] + b]
+    starts = world.map.cell_centers(cells[a, 0], cells[a, 1])
+    goals = world.map.cell_centers(cells[b, 0], cells[b, 1])
+    return NavPairs(starts, goals, world.shortest_path_lengths(starts, goals), len(cells))
+
+
+def sample_pairs(world: GridWorld, n: int, seed: int, gt_positions: np.ndarray | None) -> NavPairs:
+    """`n` pairs in the region holding most ground-truth poses (the largest without them), as
+    `evaluate` draws them with region=auto."""
+    from .ground_truth import select_regions
+
+    return draw_pairs(world, select_regions(world, "auto", gt_positions)[1], n, seed)
 
 
 @dataclass(frozen=True)
