@@ -41,12 +41,7 @@ def test_help_shows_usage_and_options(helps, cmd):
     assert "SPEC" not in text
 
 
-# eval still declares Typer's own --help (cli/eval.py)
-_TYPER_HELP = pytest.mark.xfail(strict=True, reason="declared with Typer's own --help, shown as <bool>")
-
-
-@pytest.mark.parametrize("cmd", [pytest.param(" ".join(c), marks=_TYPER_HELP) if c == ["eval"] else " ".join(c)
-                                 for c in COMMANDS])
+@pytest.mark.parametrize("cmd", [" ".join(c) for c in COMMANDS])
 def test_flags_show_no_value_placeholder(helps, cmd):
     assert "<bool>" not in helps[cmd]
 

@@ -41,19 +41,19 @@ def register_metric(info: MetricInfo) -> MetricInfo:
 for _m in (
     MetricInfo("vertices", "Vertices", "count", "", "vertices in the evaluated graph", ""),
     MetricInfo("edges", "Edges", "count", "", "edges in the evaluated graph", ""),
-    MetricInfo("components", "Components", "count", "lower", "connected components with more than 3 vertices (§4.1)"),
+    MetricInfo("components", "Components", "count", "lower", "connected components with more than 3 vertices (methodology: connectivity)"),
     MetricInfo("coverage", "Coverage", "fraction", "higher",
-               "share of the trajectory's free regions visible from the main component within R (§4.1)"),
+               "share of the trajectory's free regions visible from the main component within R (methodology: connectivity)"),
     MetricInfo("consistency", "Consistency", "fraction", "higher",
-               "mean of min(d, d~)/d~ over vertex pairs closer than delta in ground truth (§4.2)"),
+               "mean of min(d, d~)/d~ over vertex pairs closer than delta in ground truth (methodology: consistency)"),
     MetricInfo("consistency_pairs", "Consistency pairs", "count", "", "vertex pairs the consistency averages over", ""),
-    MetricInfo("p_obstacle", "P_obstacle", "fraction", "lower", "share of edges crossing an obstacle cell (§4.3)"),
+    MetricInfo("p_obstacle", "P_obstacle", "fraction", "lower", "share of edges crossing an obstacle cell (methodology: safety)"),
     MetricInfo("success", "Success", "fraction", "higher",
-               "share of start-goal pairs whose shortest graph path is obstacle-free (§4.4)"),
-    MetricInfo("spl", "SPL", "fraction", "higher", "success weighted by true / travelled path length (§4.4)"),
+               "share of start-goal pairs whose shortest graph path is obstacle-free (methodology: navigation)"),
+    MetricInfo("spl", "SPL", "fraction", "higher", "success weighted by true / travelled path length (methodology: navigation)"),
     MetricInfo("success_strict", "Success (strict)", "fraction", "higher",
-               "Success that also needs free straight legs start->u and v->goal (§4.4)"),
-    MetricInfo("spl_strict", "SPL (strict)", "fraction", "higher", "SPL of the strict variant (§4.4)"),
+               "Success that also needs free straight legs start->u and v->goal (methodology: navigation)"),
+    MetricInfo("spl_strict", "SPL (strict)", "fraction", "higher", "SPL of the strict variant (methodology: navigation)"),
 ):
     register_metric(_m)
 

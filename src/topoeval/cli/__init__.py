@@ -15,6 +15,7 @@ from __future__ import annotations
 import importlib
 import os
 import sys
+import warnings
 
 import typer
 
@@ -89,8 +90,22 @@ def _show_usage_error(err: BaseException) -> int:
     return int(getattr(err, "exit_code", 2))
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Warnings as one line each, like the errors: what the user should know, not where in the code."""
+    typer.echo(f"warning: {_one_line(message)}", err=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app and return its exit code (see the module docstring)."""
+    shown = warnings.showwarning
+    warnings.showwarning = _show_warning
+    try:
+        return _run(argv)
+    finally:
+        warnings.showwarning = shown
+
+
+def _run(argv: list[str] | None) -> int:
     try:
         rc = app(args=argv, prog_name="topoeval", standalone_mode=False)
     except TopoevalError as err:

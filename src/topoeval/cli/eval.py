@@ -83,7 +83,9 @@ def column_names(paths: list[Path]) -> list[str]:
 
 
 def register(app: typer.Typer) -> None:
-    @app.command("eval")
+    from ._common import help_option
+
+    @app.command("eval", add_help_option=False)
     def eval_cmd(
         map: Path = opt.MAP,
         graph: list[Path] = GRAPHS,
@@ -101,6 +103,7 @@ def register(app: typer.Typer) -> None:
         grey_as: str = opt.GREY,
         free_thresh: Optional[float] = opt.FREE_T,
         occupied_thresh: Optional[float] = opt.OCC_T,
+        _help: bool = help_option(),
     ) -> None:
         """Evaluate graphs on a ground-truth map: every metric of the paper, with diagnostics.
 

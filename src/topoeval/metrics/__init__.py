@@ -1,4 +1,4 @@
-"""The paper's metrics (SPEC §3-4) as plain functions, and `evaluate`, which computes them all.
+"""The paper's metrics (docs/methodology.md) as plain functions, and `evaluate`, which computes them all.
 
     result = evaluate(graph, occupancy_map, gt_trajectory, est_trajectory, config)
 
@@ -33,7 +33,7 @@ __all__ = ["evaluate", "evaluate_positions", "GridWorld", "GroundTruth", "build_
 
 
 def height_mask(gt_positions: np.ndarray, threshold: float | None, floor_z: float = 0.0) -> np.ndarray:
-    """(N,) bool: vertices at most `threshold` above the floor (all of them for None). SPEC §4.5."""
+    """(N,) bool: vertices at most `threshold` above the floor (all of them for None); docs/methodology.md, "Height thresholding"."""
     if threshold is None:
         return np.ones(len(gt_positions), bool)
     return gt_positions[:, 2] - floor_z <= threshold
@@ -189,11 +189,11 @@ def evaluate(
     inputs: dict[str, Any] | None = None,
     ground_truth: GroundTruth | None = None,
 ) -> EvalResult:
-    """Compute every metric of SPEC §4 for one graph on one ground-truth map.
+    """Compute every metric of docs/methodology.md for one graph on one ground-truth map.
 
-    Vertex positions are first reconstructed in the ground-truth frame (§3) from the trajectories
+    Vertex positions are first reconstructed in the ground-truth frame ("Ground-truth positions") from the trajectories
     (identity for a graph already in the ground-truth frame or given without trajectories); the
-    height threshold (§4.5), when set, keeps vertices at most that high above the floor. The
+    height threshold ("Height thresholding"), when set, keeps vertices at most that high above the floor. The
     height sweep runs for 3D graphs (`run_height_sweep="auto"`).
 
     `ground_truth` (from `build_ground_truth` with the same map, configuration and ground-truth

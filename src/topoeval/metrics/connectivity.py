@@ -1,4 +1,4 @@
-"""Connectivity (SPEC §4.1): components without outliers, and coverage of the main component."""
+"""Connectivity (docs/methodology.md, "Connectivity"): components without outliers, and coverage of the main component."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Consistency (SPEC §4.2): do vertices close in reality stay close in the method's own map?"""
+"""Consistency (docs/methodology.md, "Consistency"): do vertices close in reality stay close in the method's own map?"""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Navigation (SPEC §4.4): Success and SPL of graph paths between random start-goal pairs."""
+"""Navigation (docs/methodology.md, "Navigation"): Success and SPL of graph paths between random start-goal pairs."""
 
 from __future__ import annotations
 

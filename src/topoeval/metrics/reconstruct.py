@@ -1,4 +1,4 @@
-"""Ground-truth vertex positions (SPEC §3): v = T(p_t) · T(p~_t)^-1 · v~ at each vertex's anchor time."""
+"""Ground-truth vertex positions (docs/methodology.md, "Ground-truth positions"): v = T(p_t) · T(p~_t)^-1 · v~ at each vertex's anchor time."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Safety (SPEC §4.3): the share of edges whose segment crosses an obstacle cell."""
+"""Safety (docs/methodology.md, "Safety"): the share of edges whose segment crosses an obstacle cell."""
 
 from __future__ import annotations
 

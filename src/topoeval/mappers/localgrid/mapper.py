@@ -1,7 +1,7 @@
 """`localgrid`: locations with local occupancy grids, scan-matched tracking, verified loop closures
 and a pose graph, so that the graph stays connected and consistent under odometry drift.
 
-The failure analysis of Muravyev et al. (IEEE Access 2023, SPEC §7) points at two causes: mappers
+The failure analysis of Muravyev et al. (IEEE Access 2023; docs/methodology.md, "What the paper found") points at two causes: mappers
 without pose correction fall apart under drift (IncrementalTopo, ETPNav), and mappers that link
 places by appearance alone link through walls (TSGM). This mapper addresses both:
 

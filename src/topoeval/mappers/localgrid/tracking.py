@@ -2,7 +2,7 @@
 odometry's biases, estimated by extended Kalman filters.
 
 Odometry is good from one frame to the next but may be biased over seconds (a held error on the
-speed and the turn rate, as SPEC §5 models it); scan matching is unbiased on average but jitters
+speed and the turn rate, as docs/methodology.md, "Protocol", models it); scan matching is unbiased on average but jitters
 from frame to frame, and a sparse or one-sided scan pulls it the same way for many frames. One
 filter (`PoseFilter`) estimates the biases, so that a biased odometry is corrected by the matches.
 But a filter that learns biases from the matches also learns the matches' own errors, and on
