@@ -10,19 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from test_hostile_inputs import run_cli
+from test_hostile_inputs import example, run_cli  # noqa: F401  (example is a fixture)
 
 
 def _mount(args: list[str]) -> bool:
     return subprocess.run(["mount", *args], capture_output=True).returncode == 0
-
-
-@pytest.fixture(scope="module")
-def example(tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp("example")
-    rc, _, err, _ = run_cli(["example", str(folder)], folder)
-    assert rc == 0, err
-    return folder
 
 
 @pytest.fixture
