@@ -52,8 +52,10 @@ def print_result(result) -> None:
 
 def print_results(results: list, names: list[str]) -> None:
     """One table: a row per metric, a column per graph."""
+    from rich.markup import escape
     from rich.table import Table
 
+    names = [escape(n) for n in names]  # file names are text, not Rich markup ("[1]" would vanish)
     title = "topoeval: " + (names[0] if len(names) == 1 else f"{len(names)} graphs")
     table = Table(title=title)
     table.add_column("metric")
