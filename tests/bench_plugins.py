@@ -15,17 +15,8 @@ from topoeval.mappers import Mapper, MapperFrame
 from topoeval.mappers.base import param
 
 
-@dataclass(frozen=True)
-class KillerParams:
-    kill_if_start_x_below: float = param(float("inf"), "SIGKILL its own process on a first frame with x below this")
-
-
-class Killer(Mapper):
-    """One vertex at the start; kills the process it runs in when the episode starts left of a line."""
-
-    name = "killer"
-    description = "dies with SIGKILL on chosen episodes"
-    Params = KillerParams
+class _OneVertex(Mapper):
+    """One vertex where the episode starts; `first_frame` is where a subclass misbehaves."""
 
     def __init__(self, params=None, **kw):
         super().__init__(params, **kw)
@@ -34,12 +25,31 @@ class Killer(Mapper):
     def update(self, frame: MapperFrame) -> None:
         if self.first is None:
             x, y, _, z = frame.planar()
-            if x < self.params.kill_if_start_x_below:
-                os.kill(os.getpid(), signal.SIGKILL)
+            self.first_frame(x)
             self.first = {"id": 0, "position": [x, y, z], "t": frame.timestamp}
+
+    def first_frame(self, x: float) -> None:
+        pass
 
     def graph(self) -> TopoGraph:
         return TopoGraph.from_lists([self.first], [])
+
+
+@dataclass(frozen=True)
+class KillerParams:
+    kill_if_start_x_below: float = param(float("inf"), "SIGKILL its own process on a first frame with x below this")
+
+
+class Killer(_OneVertex):
+    """One vertex at the start; kills the process it runs in when the episode starts left of a line."""
+
+    name = "killer"
+    description = "dies with SIGKILL on chosen episodes"
+    Params = KillerParams
+
+    def first_frame(self, x: float) -> None:
+        if x < self.params.kill_if_start_x_below:
+            os.kill(os.getpid(), signal.SIGKILL)
 
 
 @dataclass(frozen=True)
@@ -47,31 +57,21 @@ class FillerParams:
     fill: str = param("", "a file to grow until the disk is full (once: a marker file beside it says it was done)")
 
 
-class Filler(Mapper):
+class Filler(_OneVertex):
     """One vertex at the start; fills the disk holding `fill` on its first frame, the first time only."""
 
     name = "filler"
     description = "fills a disk"
     Params = FillerParams
 
-    def __init__(self, params=None, **kw):
-        super().__init__(params, **kw)
-        self.first = None
-
-    def update(self, frame: MapperFrame) -> None:
-        if self.first is None:
-            x, y, _, z = frame.planar()
-            self.first = {"id": 0, "position": [x, y, z], "t": frame.timestamp}
-            marker = Path(self.params.fill + ".done")
-            if self.params.fill and not marker.exists():
-                marker.touch()
-                try:
-                    with open(self.params.fill, "wb") as fh:
-                        while True:
-                            fh.write(b"\0" * 65536)
-                            fh.flush()
-                except OSError:
-                    pass
-
-    def graph(self) -> TopoGraph:
-        return TopoGraph.from_lists([self.first], [])
+    def first_frame(self, x: float) -> None:
+        marker = Path(self.params.fill + ".done")
+        if self.params.fill and not marker.exists():
+            marker.touch()
+            try:
+                with open(self.params.fill, "wb") as fh:
+                    while True:
+                        fh.write(b"\0" * 65536)
+                        fh.flush()
+            except OSError:
+                pass

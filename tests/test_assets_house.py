@@ -14,11 +14,14 @@ REGIONS = [  # (level, zlo, polygon)
 ]
 
 
-def house_text(regions=REGIONS):
-    lines = ["ASCII 1.1",
-             "H house1 x 0 0 0 0 0 0 0 3 0 2  0 0 0 0 0  0 0 0 6 3 6  0 0 0 0 0",
-             "L 0 2 l  3 1.5 1  0 0 0 6 3 2.9  0 0 0 0 0",
-             "L 1 1 l  1 1 4  0 0 3 2 2 5.9  0 0 0 0 0"]
+HEADER = ("H house1 x 0 0 0 0 0 0 0 3 0 2  0 0 0 0 0  0 0 0 6 3 6  0 0 0 0 0",
+          "L 0 2 l  3 1.5 1  0 0 0 6 3 2.9  0 0 0 0 0",
+          "L 1 1 l  1 1 4  0 0 3 2 2 5.9  0 0 0 0 0")
+
+
+def house_text(regions=REGIONS, header=HEADER):
+    """The records of a .house file: H and L (`header`), R, S and V per room (its floor polygon), P, C."""
+    lines = ["ASCII 1.1", *header]
     v = 0
     for r, (level, zlo, poly) in enumerate(regions):
         xs, ys = [p[0] for p in poly], [p[1] for p in poly]

@@ -10,6 +10,7 @@ from topoeval.assets.regions import RegionWarning, free_regions, vertex_regions,
 from topoeval.maps import FREE, OCCUPIED, OccupancyMap
 from topoeval.metrics.safety import edges_blocked
 from topoeval.metrics.world import GridWorld
+from test_assets_house import house_text as room_records
 
 # level 0: a hallway (y 0..1.5) under rooms A and B (y 1.65..5) behind a 0.15 m wall; A's and B's
 # doors (x 1.0..1.9 and 5.5..6.4) are where the polygons reach into the wall's opening and leave
@@ -26,22 +27,11 @@ REGIONS = [(0, 0.0, HALL), (0, 0.0, ROOM_A), (0, 0.0, ROOM_B), (0, 0.0, ROOM_C),
 
 
 def house_text(regions=REGIONS):
-    """The records of a real .house file: H, L, R (per room), S (its floor), V (the polygon), P, C."""
-    lines = ["ASCII 1.1",
-             f"H scan x 0 0 0 0 0 0 0 {len(regions)} 0 2  0 0 0 0 0  0 0 0 10 5 6  0 0 0 0 0",
-             "L 0 4 l  5 2.5 1  0 0 0 10 5 2.9  0 0 0 0 0",
-             "L 1 2 l  3.5 1.5 4  0 0 3 7 3 5.9  0 0 0 0 0"]
-    v = 0
-    for r, (level, zlo, poly) in enumerate(regions):
-        xs, ys = [p[0] for p in poly], [p[1] for p in poly]
-        lines.append(f"R {r} {level} 0 0 a  1 1 {zlo + 1}  {min(xs)} {min(ys)} {zlo} {max(xs)} {max(ys)} {zlo + 2.5}  2.5  0 0 0 0")
-        lines.append(f"S {r} {r} 0 f  1 1 {zlo}  0 0 1  {min(xs)} {min(ys)} {zlo} {max(xs)} {max(ys)} {zlo}  0 0 0 0 0")
-        for x, y in poly:
-            lines.append(f"V {v} {r} f  {x} {y} {zlo}  0 0 1  0 0 0")
-            v += 1
-    lines.append("P  f4d03f729dfc49068db327584455e975  0 0 0  1 1 1.5  0 0 0 0 0")
-    lines.append("C 0 1 chair 3 chair 0 0 0 0 0")
-    return "\n".join(lines) + "\n"
+    """The records of a real .house file for these rooms (see test_assets_house.house_text)."""
+    header = (f"H scan x 0 0 0 0 0 0 0 {len(regions)} 0 2  0 0 0 0 0  0 0 0 10 5 6  0 0 0 0 0",
+              "L 0 4 l  5 2.5 1  0 0 0 10 5 2.9  0 0 0 0 0",
+              "L 1 2 l  3.5 1.5 4  0 0 3 7 3 5.9  0 0 0 0 0")
+    return room_records(regions, header)
 
 
 @pytest.fixture

@@ -48,6 +48,12 @@ def remove_stale_temp(path: str | os.PathLike, suffix: str = ".tmp") -> int:
     return n
 
 
+def _file_in_the_way(folder: Path) -> Path | None:
+    """The nearest existing one of `folder` and its parents, when it is a file (no folder can be made there)."""
+    existing = next((p for p in (folder, *folder.parents) if p.exists()), None)
+    return existing if existing is not None and not existing.is_dir() else None
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     """Write `data` to `path` through a temporary file and a rename, so no half file is ever left.
 
@@ -56,7 +62,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     path = Path(path)
     if path.is_dir():
         raise TopoevalError(f"{path}: is a directory, expected a file to write")
-    blocking = next((p for p in path.parents if p.exists() and not p.is_dir()), None)
+    blocking = _file_in_the_way(path.parent)
     if blocking is not None:
         raise TopoevalError(f"{path}: cannot write: {blocking} is a file, not a folder")
     try:
@@ -120,11 +126,9 @@ def check_output_file(path: str | os.PathLike, what: str = "output file") -> Pat
 def check_output_dir(path: str | os.PathLike, what: str = "output folder") -> Path:
     """Fail early when `path` cannot serve as a writable folder (creating it if missing)."""
     path = Path(path)
-    for parent in (path, *path.parents):
-        if parent.exists() and not parent.is_dir():
-            raise TopoevalError(f"{path}: {parent} is a file, expected a {what}")
-        if parent.exists():
-            break
+    blocking = _file_in_the_way(path)
+    if blocking is not None:
+        raise TopoevalError(f"{path}: {blocking} is a file, expected a {what}")
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as err:

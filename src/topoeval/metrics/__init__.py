@@ -15,7 +15,7 @@ import numpy as np
 
 from ..config import EvalConfig
 from ..errors import InputError
-from ..graph import TopoGraph
+from ..graph import MAX_COORDINATE, TopoGraph
 from ..maps import OccupancyMap
 from ..result import METRICS, EvalResult
 from ..trajectory import Trajectory
@@ -39,8 +39,6 @@ def height_mask(gt_positions: np.ndarray, threshold: float | None, floor_z: floa
     return gt_positions[:, 2] - floor_z <= threshold
 
 
-#: vertices farther than this from the map frame's origin (metres) are refused as corrupt
-MAX_COORDINATE = 1e9
 
 
 def check_coordinates(graph: TopoGraph, gt_positions: np.ndarray) -> None:

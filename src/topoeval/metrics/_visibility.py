@@ -414,6 +414,19 @@ def corner_visibility_all_pairs(blocked, clear, corners, live):
     return bits
 
 
+@njit(cache=True)
+def _is_neighbour(blocked, clear, corners, live, a, b, sure):
+    """Is candidate corner b > a a visibility-graph neighbour of a: each lies on the other's live
+    side, and the segment between them is free (`sure`: the scan kept a margin all the way)."""
+    if b <= a:
+        return False
+    dx = corners[b, 0] - corners[a, 0]
+    dy = corners[b, 1] - corners[a, 1]
+    if not _in_live(live[a], dx, dy) or not _in_live(live[b], -dx, -dy):
+        return False
+    return _visible(blocked, clear, corners[a, 0], corners[a, 1], corners[b, 0], corners[b, 1], sure)
+
+
 @njit(cache=True, parallel=True)
 def corner_neighbours(blocked, clear, idx, corners, live, cap):
     """For each corner a, the corners b > a it sees with a segment in a live quadrant at both ends.
@@ -434,13 +447,7 @@ def corner_neighbours(blocked, clear, idx, corners, live, cap):
             m = 0
             for j in range(cands.shape[0]):
                 b = cands[j]
-                if b <= a:
-                    continue
-                dx = corners[b, 0] - ax
-                dy = corners[b, 1] - ay
-                if not _in_live(live[a], dx, dy) or not _in_live(live[b], -dx, -dy):
-                    continue
-                if _visible(blocked, clear, ax, ay, corners[b, 0], corners[b, 1], sure[j]):
+                if _is_neighbour(blocked, clear, corners, live, a, b, sure[j]):
                     if m < cap:
                         nb[a, m] = b
                     m += 1
@@ -459,13 +466,7 @@ def corner_neighbours_of(blocked, clear, idx, corners, live, a, m):
     k = 0
     for j in range(cands.shape[0]):
         b = cands[j]
-        if b <= a:
-            continue
-        dx = corners[b, 0] - ax
-        dy = corners[b, 1] - ay
-        if not _in_live(live[a], dx, dy) or not _in_live(live[b], -dx, -dy):
-            continue
-        if _visible(blocked, clear, ax, ay, corners[b, 0], corners[b, 1], sure[j]):
+        if _is_neighbour(blocked, clear, corners, live, a, b, sure[j]):
             out[k] = b
             k += 1
     return out[:k]
