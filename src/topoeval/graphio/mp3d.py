@@ -19,7 +19,7 @@ import numpy as np
 from .._io import atomic_write_text
 from ..errors import FormatError, TopoevalError
 from ..graph import TopoGraph
-from ._loss import LossWarning, warn_dropped_times
+from ._loss import LossWarning, warn_dropped_attributes, warn_dropped_times
 from . import GraphFormat, register
 from ._jsonstream import read_array
 from .readers import ReaderInfo, declare
@@ -115,12 +115,13 @@ def save_mp3d(graph: TopoGraph, path: Path) -> None:
     """Write a connectivity JSON: one viewpoint per vertex (identity rotation), every edge unobstructed.
 
     The format holds ground-truth poses only: a graph in the estimate frame is written with a
-    `LossWarning` (its positions are read back as ground truth), anchor times are dropped with one."""
+    `LossWarning` (its positions are read back as ground truth), anchor times, other attributes and edge weights are dropped with one."""
     if graph.frame != "ground_truth" and graph.num_vertices:
         warnings.warn(f"{path}: mp3d holds ground-truth poses, but this graph is in the method's estimate frame: its "
                       f"positions are written as they are and read back as ground truth, where they need not lie on "
                       f"the scene's map (convert with --frame ground_truth to say they are)", LossWarning, stacklevel=2)
     warn_dropped_times(graph, path, "mp3d")
+    warn_dropped_attributes(graph, path, "mp3d", kept=("height",))
     n = graph.num_vertices
     adj = np.zeros((n, n), bool)
     adj[graph.edges[:, 0], graph.edges[:, 1]] = True

@@ -18,6 +18,14 @@ def _matches(obj: Any) -> bool:
             and ("links" in obj or "edges" in obj) and obj.get("format") is None)
 
 
+def _is_id(value: Any) -> bool:
+    return isinstance(value, (str, int, float)) and not isinstance(value, bool)
+
+
+def _kind(value: Any) -> str:
+    return {list: "a list", dict: "an object", bool: "true/false", type(None): "null"}.get(type(value), type(value).__name__)
+
+
 def _from_json(obj: dict, source: str) -> TopoGraph:
     import networkx as nx
 
@@ -28,7 +36,9 @@ def _from_json(obj: dict, source: str) -> TopoGraph:
     for i, n in enumerate(obj["nodes"]):
         if not isinstance(n, dict) or "id" not in n:
             raise FormatError(f"{source}: node #{i} has no 'id'")
-        vid = n["id"] if not isinstance(n["id"], list) else tuple(n["id"])
+        vid = n["id"]
+        if not _is_id(vid):
+            raise FormatError(f"{source}: node #{i}: id must be a string or a number, not {_kind(vid)}")
         if vid in ids:  # networkx would merge the two, the later one winning
             raise FormatError(f"{source}: duplicate vertex id {vid!r} (node #{i})")
         ids.add(vid)
@@ -36,6 +46,9 @@ def _from_json(obj: dict, source: str) -> TopoGraph:
         if not isinstance(e, dict) or "source" not in e or "target" not in e:
             raise FormatError(f"{source}: link #{i} needs 'source' and 'target'")
         for end in (e["source"], e["target"]):
+            if not _is_id(end):
+                raise FormatError(f"{source}: link #{i}: 'source' and 'target' must be vertex ids (strings or "
+                                  f"numbers), not {_kind(end)}")
             if end not in ids:
                 raise FormatError(f"{source}: link #{i} refers to unknown vertex {end!r}")
     data = {"directed": False, "multigraph": False, "graph": obj.get("graph", {}), "nodes": obj["nodes"],

@@ -23,6 +23,7 @@ from ..errors import FormatError, TopoevalError
 from ..graph import TopoGraph
 from . import GraphFormat, register
 from ._jsonstream import read_object
+from ._loss import warn_dropped_attributes
 from .readers import ReaderInfo, declare, read_head
 
 FILE_NAME = "graph.json"
@@ -100,9 +101,11 @@ def load_prism(path: str | os.PathLike) -> TopoGraph:
 
 def save_prism(graph: TopoGraph, path: Path) -> None:
     """Write graph.json (no descriptors: topoeval has none); relative poses from positions and "theta",
-    anchor times in the extension field "timestamp"."""
+    anchor times in the extension field "timestamp". Other attributes and edge weights are dropped with a
+    `LossWarning`."""
     import json
 
+    warn_dropped_attributes(graph, path, "prism", kept=("theta",))
     n = graph.num_vertices
     theta = np.array([float(a.get("theta", 0.0)) for a in graph.vertex_attrs]) if n else np.zeros(0)
     adjacency: list[list] = [[] for _ in range(n)]

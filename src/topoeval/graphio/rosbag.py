@@ -30,7 +30,7 @@ from ..errors import FormatError, TopoevalError
 from ..graph import TopoGraph
 from ..trajectory import Trajectory, quat_to_matrix
 from . import GraphFormat, register
-from ._loss import warn_dropped_times
+from ._loss import warn_dropped_attributes, warn_dropped_times
 from .readers import ReaderInfo, ReadWarning, declare, read_head
 
 MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
@@ -358,9 +358,10 @@ def graph_markers(typestore: Any, graph: TopoGraph, *, frame_id: str = "map", st
 
 def save_bag_graph(graph: TopoGraph, path: Path, *, topic: str = "/topological_graph") -> None:
     """Write `graph` as one MarkerArray message in a ROS 1 bag (for RViz, or as test input). Markers
-    hold no anchor times: they are dropped with a `LossWarning`."""
+    hold no anchor times, attributes or edge weights: they are dropped with a `LossWarning`."""
     _rosbags()
     warn_dropped_times(graph, path, "ros-bag")
+    warn_dropped_attributes(graph, path, "ros-bag", kept=("ns", "marker_id"))
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
 
