@@ -134,7 +134,15 @@ def test_compare(tiny, tmp_path):
     assert main(["compare", str(tmp_path / "nothing")]) == 1
 
 
-def test_bad_bench_arguments(tmp_path, capsys):
-    assert main(["bench", "--out", str(tmp_path), "--scene", "nowhere-9", "--method", CRUMBS]) in (1, 2)
-    assert main(["bench", "--out", str(tmp_path), *BASE, "--method", "no-such-mapper"]) in (1, 2)
-    assert main(["bench", "--out", str(tmp_path), *BASE, "--condition", "sideways"]) == 1
+def test_bad_bench_arguments(tmp_path):
+    from test_hostile_inputs import run_cli
+
+    # through the installed executable: each is a user error (exit 1, one line), found before any work
+    for args, message in (
+        (["--scene", "nowhere-9", "--method", CRUMBS], "error: unknown scene 'nowhere-9': "),
+        ([*BASE, "--method", "no-such-mapper"], "error: unknown mapper 'no-such-mapper' (choose from appearance,"),
+        ([*BASE, "--condition", "sideways"], "error: --condition has unknown condition 'sideways' (known: gt, paper)"),
+    ):
+        rc, out, err, _ = run_cli(["bench", "--out", str(tmp_path / "r"), *args], tmp_path, timeout=60)
+        assert (rc, out, err.count("\n")) == (1, "", 1) and err.startswith(message), err
+        assert not (tmp_path / "r").exists()
