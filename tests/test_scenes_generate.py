@@ -87,5 +87,5 @@ def test_mesh_is_closed_and_outward():
 def test_bad_generation_arguments():
     with pytest.raises(TopoevalError, match="area_m2 must be between 20 and 5000 m², got 5.0"):
         generate("house", 1, area_m2=5.0)
-    with pytest.raises(TopoevalError, match=r"unknown scene kind 'igloo' \(known: apartment, house, office\)"):
+    with pytest.raises(TopoevalError, match=r"unknown scene kind 'igloo' \(known: apartment, house, mansion, office\)"):
         generate("igloo", 1)

@@ -23,33 +23,43 @@ _SCENE_HELP = "A suite name, KIND:SEED (house, apartment, office), a mesh file (
 @scenes_app.command("list", add_help_option=False)
 def list_cmd(
     quick: bool = typer.Option(False, "--quick", help="Only the small scenes of a quick benchmark.", metavar=FLAG),
+    suite: str = typer.Option("suite-v1", "--suite", help="Scene suite: suite-v1 or suite-v2 (see docs/scenes.md)."),
     no_trajectory: bool = typer.Option(False, "--no-trajectory", metavar=FLAG,
                                        help="Do not plan the trajectories (faster; no length or pose count)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.", metavar=FLAG),
     trajectory_old: bool = old("--trajectory", default=False),
     _help: bool = help_option(),
 ) -> None:
-    """The default suite's scenes and their characteristics (area, rooms, trajectory length).
+    """A suite's scenes and their characteristics (area, rooms, loops, trajectory length; for suite-v2
+    also revisits and the seconds to build, slice and plan each scene).
 
     Building and planning every scene takes a few seconds each; a progress bar shows on a terminal.
     """
+    import time
+
     from rich.table import Table
 
-    from ..scenes import SUITE_NAME, characteristics, get_scene, list_scenes
+    from ..scenes import SUITE_V2_NAME, characteristics, get_scene, list_scenes
 
     trajectory = not no_trajectory
-    names = list_scenes("quick" if quick else "full")
-    table = Table(title=f"{SUITE_NAME}{' (quick)' if quick else ''}")
+    names = list_scenes("quick" if quick else "full", suite=suite)
+    v2 = suite == SUITE_V2_NAME
+    table = Table(title=f"{suite}{' (quick)' if quick else ''}")
     cols = ["name", "kind", "area m²", "rooms", "loops", "free m²"] + (["traj. m", "poses"] if trajectory else [])
+    if v2:
+        cols = cols[:6] + (["route m", "revisits", "poses"] if trajectory else []) + ["build s"]
     for c in cols:
         table.add_column(c, justify="left" if c in ("name", "kind") else "right", no_wrap=True)
     with progress(**({"disable": True} if quiet else {})) as bar:
         task = bar.add_task("building scenes" + (" and planning trajectories" if trajectory else ""), total=len(names))
         for name in names:
+            started = time.perf_counter()
             c = characteristics(get_scene(name), trajectory=trajectory)
             row = [c["name"], c["kind"], f"{c['area_m2']:.1f}", str(c["rooms"]), str(c["loops"]), f"{c['free_m2']:.1f}"]
             if trajectory:
-                row += [f"{c['trajectory_m']:.1f}", str(c["poses"])]
+                row += [f"{c['trajectory_m']:.1f}"] + ([str(c["revisits"])] if v2 else []) + [str(c["poses"])]
+            if v2:
+                row.append(f"{time.perf_counter() - started:.1f}")
             table.add_row(*row)
             bar.advance(task)
     out.print(table)

@@ -174,8 +174,9 @@ def _overlaps(a, b, gap=0.0) -> bool:
     return a[0] < b[2] + gap and b[0] < a[2] + gap and a[1] < b[3] + gap and b[1] < a[3] + gap
 
 
-def furnish(rng: np.random.Generator, plan: Plan, room: PlanRoom, mb: MeshBuilder, *, attempts: int = 12) -> list[SceneObject]:
-    """Place the catalogue's pieces for this room's kind into `mb`; returns their records."""
+def furnish(rng: np.random.Generator, plan: Plan, room: PlanRoom, mb: MeshBuilder, *, attempts: int = 12,
+            catalog: dict | None = None) -> list[SceneObject]:
+    """Place the catalogue's pieces for this room's kind into `mb` (`catalog`: CATALOG by default); returns their records."""
     box = plan.interior(room)
     doors = []
     for d in plan.doors_of(room.name):
@@ -193,7 +194,7 @@ def furnish(rng: np.random.Generator, plan: Plan, room: PlanRoom, mb: MeshBuilde
     blocked = raster.blocked.copy()
     placed: list[tuple[float, float, float, float]] = []
     objects: list[SceneObject] = []
-    for item, (w0, w1), (d0, d1), placement, prob in CATALOG.get(room.kind, []):
+    for item, (w0, w1), (d0, d1), placement, prob in (CATALOG if catalog is None else catalog).get(room.kind, []):
         if rng.random() > prob:
             continue
         w, d = round(float(rng.uniform(w0, w1)), 2), round(float(rng.uniform(d0, d1)), 2)

@@ -31,14 +31,15 @@ class Generator:
     plan: PlanFn
     area_range: tuple[float, float]  # m², the area drawn when none is given
     description: str
+    catalog: dict | None = None  # furniture per room kind (furnish.CATALOG when None)
 
 
 GENERATORS: dict[str, Generator] = {}
 
 
-def register_generator(kind: str, area_range: tuple[float, float], description: str):
+def register_generator(kind: str, area_range: tuple[float, float], description: str, catalog: dict | None = None):
     def deco(fn: PlanFn) -> PlanFn:
-        GENERATORS[kind] = Generator(kind, fn, area_range, description)
+        GENERATORS[kind] = Generator(kind, fn, area_range, description, catalog)
         return fn
     return deco
 
@@ -245,7 +246,8 @@ def _second_doors(rng, rooms: list[PlanRoom], doors: list[Door]) -> list[Door]:
     return extra
 
 
-def build_scene(plan: Plan, rng: np.random.Generator, *, name: str, meta: dict, ceiling: bool = True) -> Scene:
+def build_scene(plan: Plan, rng: np.random.Generator, *, name: str, meta: dict, ceiling: bool = True,
+                catalog: dict | None = None) -> Scene:
     """The mesh of a floor plan: floor slabs under every room and wall, walls, lintels, ceilings, furniture."""
     mb = MeshBuilder()
     t, h = plan.wall_thickness, plan.wall_height
@@ -261,7 +263,7 @@ def build_scene(plan: Plan, rng: np.random.Generator, *, name: str, meta: dict, 
         mb.box(lo, hi, "lintel")
     objects = []
     for r in plan.rooms:
-        objects += furnish(rng, plan, r, mb)
+        objects += furnish(rng, plan, r, mb, catalog=catalog)
     rooms = tuple(Room.from_box(r.name, r.kind, plan.interior(r)) for r in plan.rooms)
     xs = [v for r in plan.rooms for v in (r.box[0], r.box[2])]
     ys = [v for r in plan.rooms for v in (r.box[1], r.box[3])]
@@ -306,4 +308,7 @@ def generate(kind: str, seed: int, *, name: str | None = None, area_m2: float | 
     else:
         raise TopoevalError(f"could not lay out a {kind} of {area} m² from seed {seed}")
     meta = {"kind": kind, "seed": seed, "target_area_m2": area, "generator_version": GENERATOR_VERSION}
-    return build_scene(plan, rng, name=name or f"{kind}:{seed}", meta=meta, ceiling=ceiling)
+    return build_scene(plan, rng, name=name or f"{kind}:{seed}", meta=meta, ceiling=ceiling, catalog=gen.catalog)
+
+
+from . import mansion  # noqa: E402,F401  (registers the "mansion" kind)

@@ -5,9 +5,11 @@ from __future__ import annotations
 import functools
 import math
 
+from ..errors import InputError
 from ..maps import FREE, OccupancyMap
 from ..trajectory import Trajectory
 from .planner import plan_trajectory
+from .routes import plan_route, route_statistics
 from .scene import Scene
 from .slicing import DEFAULT_FLOOR_CLEARANCE, DEFAULT_ROBOT_HEIGHT, slice_mesh
 
@@ -26,22 +28,35 @@ def scene_map(scene: Scene, *, resolution: float = 0.05, robot_height: float = D
                       floor_clearance=floor_clearance, extent=extent, source=f"{scene.name} (sliced)")
 
 
+ROUTE_KINDS = ("tour", "exploration")
+
+
 @functools.lru_cache(maxsize=64)
 def scene_trajectory(scene: Scene, *, seed: int = 0, rate_hz: float = 15.0, robot_radius: float = 0.18,
-                     max_length_m: float | None = None, resolution: float = 0.05) -> Trajectory:
-    """The ground-truth trajectory: a closed tour through every room (see `planner`), seeded.
+                     max_length_m: float | None = None, resolution: float = 0.05, route: str | None = None) -> Trajectory:
+    """The ground-truth trajectory, seeded: a closed tour through every room (see `planner`), or for
+    `route="exploration"` several passes through every room (see `routes`; at most 600 m).
+
+    route: None takes the scene's own (`scene.meta["route"]`: suite-v2 scenes explore, all others tour).
 
     Timestamps start at 0 s, one pose per step at `rate_hz`; positions are in the mesh's world frame
     with z = scene.floor_z (the floor under the robot; a sensor's height is added by whoever mounts
     it); orientation is yaw about +z. `max_length_m` cuts the tour after that distance travelled.
     """
     m = scene_map(scene, resolution=resolution)
+    route = scene.meta.get("route", "tour") if route is None else route
+    if route not in ROUTE_KINDS:
+        raise InputError(f"unknown route {route!r} ({' or '.join(ROUTE_KINDS)})")
+    if route == "exploration":
+        return plan_route(m, scene.rooms, seed=seed, rate_hz=rate_hz, robot_radius=robot_radius,
+                          max_length_m=max_length_m, z=scene.floor_z, source=f"{scene.name} ground truth")
     return plan_trajectory(m, scene.rooms, seed=seed, rate_hz=rate_hz, robot_radius=robot_radius,
                            max_length_m=max_length_m, z=scene.floor_z, source=f"{scene.name} ground truth")
 
 
 def characteristics(scene: Scene, *, trajectory: bool = True, seed: int = 0) -> dict:
-    """Name, kind, area (m²), rooms, free area (m²) and, with `trajectory`, trajectory length (m), poses and duration (s)."""
+    """Name, kind, area (m²), rooms, free area (m²) and, with `trajectory`, trajectory length (m), poses and
+    duration (s); for a scene with an exploration route also its revisits and revisit_m (see `routes`)."""
     m = scene_map(scene)
     out = {
         "name": scene.name,
@@ -54,4 +69,7 @@ def characteristics(scene: Scene, *, trajectory: bool = True, seed: int = 0) -> 
     if trajectory:
         t = scene_trajectory(scene, seed=seed)
         out.update(trajectory_m=round(t.path_length(), 1), poses=len(t), duration_s=round(float(t.timestamps[-1]), 1))
+        if scene.meta.get("route") == "exploration":
+            stats = route_statistics(t, scene.rooms)
+            out.update(revisits=stats["revisits"], revisit_m=stats["revisit_m"])
     return out

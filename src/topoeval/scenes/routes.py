@@ -1,0 +1,233 @@
+"""Exploration routes: several passes through every room, like an exploration run that comes back.
+
+The route of a suite-v2 scene. Pass 1 is the closed tour of `planner` (a goal per room, ordered by
+nearest neighbour and 2-opt). Every further pass visits the same goals in another order: pass 2 the
+reverse of pass 1 starting halfway round it, pass 3 forward from a third of the way, pass 4 reverse
+from a quarter, and so on; so a room is seen again from the other direction and only after a long detour.
+Paths of a later pass pay three times the cost on cells within 0.6 m of the earlier passes, so
+where the layout has loops they go through other doors and hallways. Passes are added until the
+route is at least `min_length_m` long (two at least, six at most); the route is then cut at
+`max_length_m`.
+
+Distances for ordering come from a 0.2 m grid (fast and close enough to order goals); the paths
+themselves are exact shortest paths on the 0.05 m grid, searched within a radius first.
+
+Revisits (`route_statistics`): sample the route every 0.5 m of travel; a sample revisits when it
+lies within 1 m of a sample at least 20 m of travel earlier (`revisit_m`: the travel spent on such
+samples). In a scene with rooms, a revisit is an entry into a room (or hallway piece) that the
+route left at least 20 m of travel earlier; without rooms, a maximal run of revisiting samples
+(runs less than 2 m of travel apart count as one).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import ndimage, sparse
+from scipy.sparse import csgraph
+
+from ..errors import InputError
+from ..maps import OccupancyMap
+from ..trajectory import Trajectory
+from .planner import (_GOAL_SPACING, _farthest_points, _grid_graph, _shortcut, _tour, _walk_back, clearance_map, drive,
+                      footprint_free, truncate)
+
+MIN_LENGTH_M = 100.0
+MAX_LENGTH_M = 600.0
+MAX_PASSES = 6
+_REUSE_COST = 3.0  # a later pass pays this factor near earlier passes
+_REUSE_RADIUS = 0.6  # m
+_COARSE = 4  # cells of the ordering grid per side
+REVISIT_RADIUS_M = 1.0
+REVISIT_AFTER_M = 20.0
+_SAMPLE_M = 0.5
+_MERGE_M = 2.0
+
+
+def _goals(m: OccupancyMap, comp: np.ndarray, clearance: np.ndarray, rooms, rng) -> list[int]:
+    """Flat cell indices of the goals: per room the point farthest from obstacles, one more per 32 m²."""
+    rows, cols = np.nonzero(comp)
+    xy = m.cell_centers(rows, cols)
+    flat = rows * m.width + cols
+    cl = clearance[rows, cols]
+    if not rooms:
+        return [int(flat[k]) for k in _farthest_points(xy, int(np.argmax(cl)), _GOAL_SPACING, 200)]
+    goals, missing = [], []
+    for room in rooms:
+        x0, y0, x1, y1 = room.bounds
+        near = np.flatnonzero((xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1))
+        inside = near[room.contains(xy[near])]
+        if len(inside) == 0:
+            missing.append(room.name)
+            continue
+        best = cl[inside].max()
+        top = inside[cl[inside] >= 0.9 * best]
+        first = int(top[rng.integers(len(top))])
+        n_extra = int(room.area // (_GOAL_SPACING**2 * 2))
+        local = _farthest_points(xy[inside], int(np.flatnonzero(inside == first)[0]), _GOAL_SPACING, 1 + n_extra)
+        goals += [int(flat[inside[k]]) for k in local]
+    if missing:
+        raise InputError(f"no room for the robot to reach in: {', '.join(missing)}")
+    return goals
+
+
+def _coarse_distances(comp: np.ndarray, clearance: np.ndarray, res: float, goal_rc: np.ndarray) -> np.ndarray:
+    """(K, K) approximate path costs between goals on a grid `_COARSE` times coarser."""
+    k = _COARSE
+    h, w = (comp.shape[0] + k - 1) // k, (comp.shape[1] + k - 1) // k
+    pad_ok = np.zeros((h * k, w * k), dtype=bool)
+    pad_ok[: comp.shape[0], : comp.shape[1]] = comp
+    pad_cl = np.zeros(pad_ok.shape)
+    pad_cl[: comp.shape[0], : comp.shape[1]] = np.where(comp, clearance, 0.0)
+    ok = pad_ok.reshape(h, k, w, k).any(axis=(1, 3))
+    cl = pad_cl.reshape(h, k, w, k).max(axis=(1, 3))
+    graph, _, idx = _grid_graph(ok, cl, res * k)
+    node = idx[goal_rc[:, 0] // k, goal_rc[:, 1] // k]
+    return csgraph.dijkstra(graph, indices=node)[:, node]
+
+
+def _reweighted(graph: sparse.csr_matrix, near_used: np.ndarray) -> sparse.csr_matrix:
+    """The graph with edges touching `near_used` nodes costing `_REUSE_COST` times more."""
+    g = graph.copy()
+    row = np.repeat(np.arange(g.shape[0]), np.diff(g.indptr))
+    hit = near_used[row] | near_used[g.indices]
+    g.data = np.where(hit, g.data * _REUSE_COST, g.data)
+    return g
+
+
+def _path(graph, a: int, b: int, hint: float) -> np.ndarray:
+    """Node sequence of a shortest path a -> b, searching within a radius of a few `hint` first."""
+    for limit in (3.0 * hint + 5.0, np.inf):
+        dist, pred = csgraph.dijkstra(graph, indices=a, limit=limit, return_predecessors=True)
+        if np.isfinite(dist[b]):
+            return _walk_back(pred, a, b)
+    raise InputError("the room goals are not connected in free space")  # pragma: no cover - one component
+
+
+def _pass_order(order: list[int], p: int) -> list[int]:
+    """Goal order of pass `p` (0-based) from pass 0's open order: reversed on odd passes, rotated by p/4."""
+    k = len(order)
+    seq = order[::-1] if p % 2 else list(order)
+    shift = (k * p) // 4 if p % 2 == 0 else (k * (4 - p)) // 4
+    return seq[shift:] + seq[:shift]
+
+
+def exploration_path(m: OccupancyMap, rooms=(), *, seed: int = 0, robot_radius: float = 0.18, margin: float = 0.1,
+                     min_length_m: float = MIN_LENGTH_M, max_passes: int = MAX_PASSES) -> tuple[np.ndarray, list[int]]:
+    """(K, 2) world vertices of the route and the vertex index where each pass starts."""
+    clearance = clearance_map(m)
+    rng = np.random.default_rng(seed)
+    ok = clearance >= robot_radius + margin
+    labels, n = ndimage.label(ok)
+    if n == 0:
+        raise InputError(f"no free space wide enough for a robot of radius {robot_radius} m")
+    comp = labels == (1 + int(np.argmax(np.bincount(labels.ravel())[1:])))
+    goals = np.asarray(_goals(m, comp, clearance, rooms, rng))
+    _, first = np.unique(goals, return_index=True)
+    goals = goals[np.sort(first)]
+    graph, cells, idx = _grid_graph(comp, clearance, m.resolution)
+    node = idx.flat[goals]
+    if len(node) == 1:
+        r, c = np.unravel_index(cells[node[0]], m.shape)
+        return m.cell_centers(np.array([r]), np.array([c])), [0]
+    goal_rc = np.column_stack(np.unravel_index(goals, m.shape))
+    approx = _coarse_distances(comp, clearance, m.resolution, goal_rc)
+    base = _tour(approx, int(rng.integers(len(node))))[:-1]
+    used = np.zeros(m.shape, dtype=bool)
+    rows_all, cols_all, starts, length, current = [], [], [], 0.0, base[0]
+    g = graph
+    for p in range(max_passes):
+        order = _pass_order(base, p)
+        stops = (order if order[0] != current else order[1:]) + ([order[0]] if p == 0 else [])
+        starts.append(sum(len(r) for r in rows_all))
+        pass_rc = []
+        for b in stops:
+            seq = _path(g, node[current], node[b], float(approx[current, b]))
+            r, c = np.unravel_index(cells[seq], m.shape)
+            pass_rc.append((r, c))
+            keep = _shortcut(comp, r.astype(np.int64), c.astype(np.int64))
+            rr, cc = r[keep], c[keep]
+            if rows_all:
+                rr, cc = rr[1:], cc[1:]
+            rows_all.append(rr)
+            cols_all.append(cc)
+            current = b
+        for r, c in pass_rc:
+            used[r, c] = True
+        xy = m.cell_centers(np.concatenate(rows_all), np.concatenate(cols_all))
+        length = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
+        if p >= 1 and length >= min_length_m:
+            break
+        near = ndimage.distance_transform_edt(~used) * m.resolution <= _REUSE_RADIUS
+        g = _reweighted(graph, near.ravel()[cells])
+    return xy, starts
+
+
+def plan_route(m: OccupancyMap, rooms=(), *, seed: int = 0, rate_hz: float = 15.0, robot_radius: float = 0.18,
+               max_length_m: float | None = None, margin: float = 0.1, z: float = 0.0, source: str = "") -> Trajectory:
+    """An exploration Trajectory on map `m`, driven like `planner.plan_trajectory` (0.1 m or 5° per step)."""
+    if not rate_hz > 0:
+        raise InputError(f"rate_hz must be positive, got {rate_hz}")
+    if margin < m.resolution * math.sqrt(0.5):
+        raise InputError(f"margin must be at least {m.resolution * math.sqrt(0.5):.3f} m at this map resolution")
+    path, _ = exploration_path(m, rooms, seed=seed, robot_radius=robot_radius, margin=margin)
+    limit = MAX_LENGTH_M if max_length_m is None else min(max_length_m, MAX_LENGTH_M)
+    poses = truncate(drive(path), limit)
+    bad = ~footprint_free(m, poses[:, :2], robot_radius)
+    if np.any(bad):  # pragma: no cover - the margin rules this out
+        raise InputError(f"planned route leaves free space at {int(bad.sum())} poses")
+    t = np.arange(len(poses)) / rate_hz
+    return Trajectory.from_planar(t, poses, z=z, source=source)
+
+
+def revisit_mask(xy: np.ndarray, *, radius_m: float = REVISIT_RADIUS_M, after_m: float = REVISIT_AFTER_M,
+                 sample_m: float = _SAMPLE_M, samples: bool = False):
+    """Travel at samples of the polyline `xy` (N, 2) every `sample_m`, and whether each revisits (see
+    the module doc); with `samples`, also the (M, 2) sample points."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
+    at = np.arange(0.0, s[-1] + 1e-9, sample_m)
+    pts = np.column_stack([np.interp(at, s, xy[:, 0]), np.interp(at, s, xy[:, 1])])
+    hit = np.zeros(len(at), dtype=bool)
+    lag = int(math.ceil(after_m / sample_m - 1e-9))
+    for i in range(lag, len(at)):  # one vectorised distance check per sample
+        earlier = pts[: i - lag + 1]
+        hit[i] = bool(np.any(np.sum((earlier - pts[i]) ** 2, axis=1) <= radius_m**2))
+    return (at, hit, pts) if samples else (at, hit)
+
+
+def count_revisits(at: np.ndarray, hit: np.ndarray, *, merge_m: float = _MERGE_M) -> int:
+    """Maximal runs of revisiting samples, runs less than `merge_m` of travel apart counted once."""
+    idx = np.flatnonzero(hit)
+    if len(idx) == 0:
+        return 0
+    gaps = np.diff(at[idx])
+    step = at[1] - at[0] if len(at) > 1 else 0.0
+    return 1 + int(np.sum(gaps > max(merge_m, step + 1e-9)))
+
+
+def room_returns(at: np.ndarray, pts: np.ndarray, rooms, *, after_m: float = REVISIT_AFTER_M) -> int:
+    """Entries into a room the route left at least `after_m` of travel earlier (samples `pts` at travel `at`)."""
+    where = np.full(len(pts), -1)
+    for k, room in enumerate(rooms):
+        where[room.contains(pts)] = k
+    last_in: dict[int, float] = {}  # room -> travel at the route's latest sample in it
+    current, count = -1, 0
+    for s_i, k in zip(at, where):
+        if k < 0:  # in a doorway: still in the room it came from
+            continue
+        if k != current and k in last_in and s_i - last_in[k] >= after_m:
+            count += 1
+        last_in[k], current = float(s_i), int(k)
+    return count
+
+
+def route_statistics(traj: Trajectory, rooms=()) -> dict:
+    """route_m (path length), revisits and revisit_m (see the module doc)."""
+    xy = traj.positions[:, :2]
+    at, hit, pts = revisit_mask(xy, samples=True)
+    step = at[1] - at[0] if len(at) > 1 else 0.0
+    revisits = room_returns(at, pts, rooms) if rooms else count_revisits(at, hit)
+    return {"route_m": round(traj.path_length(), 1), "revisits": revisits,
+            "revisit_m": round(float(hit.sum() * step), 1)}
