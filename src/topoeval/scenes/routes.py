@@ -10,7 +10,7 @@ route is at least `min_length_m` long (two at least, six at most); the route is 
 `max_length_m`.
 
 Distances for ordering come from a 0.2 m grid (fast and close enough to order goals); the paths
-themselves are exact shortest paths on the 0.05 m grid, searched within a radius first.
+themselves are exact shortest paths on the 0.05 m grid (A*).
 
 Revisits (`route_statistics`): sample the route every 0.5 m of travel; a sample revisits when it
 lies within 1 m of a sample at least 20 m of travel earlier (`revisit_m`: the travel spent on such
@@ -21,8 +21,10 @@ route left at least 20 m of travel earlier; without rooms, a maximal run of revi
 
 from __future__ import annotations
 
+import heapq
 import math
 
+import numba
 import numpy as np
 from scipy import ndimage, sparse
 from scipy.sparse import csgraph
@@ -30,13 +32,13 @@ from scipy.sparse import csgraph
 from ..errors import InputError
 from ..maps import OccupancyMap
 from ..trajectory import Trajectory
-from .planner import (_GOAL_SPACING, _farthest_points, _grid_graph, _shortcut, _tour, _walk_back, clearance_map, drive,
+from .planner import (_GOAL_SPACING, _farthest_points, _grid_graph, _shortcut, _tour, clearance_map, drive,
                       footprint_free, truncate)
 
 MIN_LENGTH_M = 100.0
 MAX_LENGTH_M = 600.0
 MAX_PASSES = 6
-_REUSE_COST = 3.0  # a later pass pays this factor near earlier passes
+_REUSE_COST = 4.0  # a later pass pays this factor near earlier passes
 _REUSE_RADIUS = 0.6  # m
 _COARSE = 4  # cells of the ordering grid per side
 REVISIT_RADIUS_M = 1.0
@@ -96,26 +98,71 @@ def _reweighted(graph: sparse.csr_matrix, near_used: np.ndarray) -> sparse.csr_m
     return g
 
 
-def _path(graph, a: int, b: int, hint: float) -> np.ndarray:
-    """Node sequence of a shortest path a -> b, searching within a radius of a few `hint` first."""
-    for limit in (3.0 * hint + 5.0, np.inf):
-        dist, pred = csgraph.dijkstra(graph, indices=a, limit=limit, return_predecessors=True)
-        if np.isfinite(dist[b]):
-            return _walk_back(pred, a, b)
-    raise InputError("the room goals are not connected in free space")  # pragma: no cover - one component
+@numba.njit(cache=True)
+def _astar(indptr, indices, data, rows, cols, src, dst, res):
+    """Node sequence of a shortest path src -> dst (A*; edge costs are at least their length, so the
+    straight-line distance is an admissible heuristic); empty when there is none."""
+    n = len(indptr) - 1
+    g = np.full(n, np.inf)
+    pred = np.full(n, -1, dtype=np.int64)
+    done = np.zeros(n, dtype=np.bool_)
+    g[src] = 0.0
+    heap = [(0.0, src)]
+    while heap:
+        _, u = heapq.heappop(heap)
+        if done[u]:
+            continue
+        done[u] = True
+        if u == dst:
+            break
+        for k in range(indptr[u], indptr[u + 1]):
+            v = np.int64(indices[k])
+            cost = g[u] + data[k]
+            if cost < g[v]:
+                g[v] = cost
+                pred[v] = u
+                h = res * math.hypot(rows[v] - rows[dst], cols[v] - cols[dst])
+                heapq.heappush(heap, (cost + h, v))
+    if not done[dst]:
+        return np.empty(0, dtype=np.int64)
+    m = 1
+    v = dst
+    while v != src:
+        v = pred[v]
+        m += 1
+    out = np.empty(m, dtype=np.int64)
+    v = dst
+    for i in range(m - 1, -1, -1):
+        out[i] = v
+        v = pred[v]
+    return out
 
 
-def _pass_order(order: list[int], p: int) -> list[int]:
-    """Goal order of pass `p` (0-based) from pass 0's open order: reversed on odd passes, rotated by p/4."""
-    k = len(order)
-    seq = order[::-1] if p % 2 else list(order)
-    shift = (k * p) // 4 if p % 2 == 0 else (k * (4 - p)) // 4
-    return seq[shift:] + seq[:shift]
+def _path(graph, rc: tuple[np.ndarray, np.ndarray], a: int, b: int, res: float) -> np.ndarray:
+    """Node sequence of a shortest path a -> b on `graph` (nodes at cells `rc`)."""
+    seq = _astar(graph.indptr, graph.indices, graph.data, rc[0], rc[1], a, b, res)
+    if len(seq) == 0:  # pragma: no cover - the goals lie in one component
+        raise InputError("the room goals are not connected in free space")
+    return seq
+
+
+def _pass_order(approx: np.ndarray, previous: list[list[int]], start: int, p: int) -> list[int]:
+    """Goal order of pass `p` >= 1, from goal `start`: a tour in which goals next to each other in an
+    earlier pass are far apart (so the order and the transits change), run backwards on odd passes."""
+    cost = approx.copy()
+    far = 2.0 * float(np.max(approx[np.isfinite(approx)]))
+    for order in previous:
+        for a, b in zip(order, order[1:]):
+            cost[a, b] = cost[b, a] = approx[a, b] + far
+    tour = _tour(cost, start)[:-1]
+    return [tour[0]] + tour[1:][::-1] if p % 2 else tour
 
 
 def exploration_path(m: OccupancyMap, rooms=(), *, seed: int = 0, robot_radius: float = 0.18, margin: float = 0.1,
-                     min_length_m: float = MIN_LENGTH_M, max_passes: int = MAX_PASSES) -> tuple[np.ndarray, list[int]]:
-    """(K, 2) world vertices of the route and the vertex index where each pass starts."""
+                     min_length_m: float = MIN_LENGTH_M, max_length_m: float = MAX_LENGTH_M,
+                     max_passes: int = MAX_PASSES) -> tuple[np.ndarray, list[int]]:
+    """(K, 2) world vertices of the route (planned until it is `max_length_m` long) and the vertex
+    index where each pass starts."""
     clearance = clearance_map(m)
     rng = np.random.default_rng(seed)
     ok = clearance >= robot_radius + margin
@@ -128,40 +175,43 @@ def exploration_path(m: OccupancyMap, rooms=(), *, seed: int = 0, robot_radius: 
     goals = goals[np.sort(first)]
     graph, cells, idx = _grid_graph(comp, clearance, m.resolution)
     node = idx.flat[goals]
+    node_rc = tuple(np.asarray(v, dtype=np.int64) for v in np.unravel_index(cells, m.shape))
     if len(node) == 1:
         r, c = np.unravel_index(cells[node[0]], m.shape)
         return m.cell_centers(np.array([r]), np.array([c])), [0]
     goal_rc = np.column_stack(np.unravel_index(goals, m.shape))
     approx = _coarse_distances(comp, clearance, m.resolution, goal_rc)
-    base = _tour(approx, int(rng.integers(len(node))))[:-1]
+    tour0 = _tour(approx, int(rng.integers(len(node))))
     used = np.zeros(m.shape, dtype=bool)
-    rows_all, cols_all, starts, length, current = [], [], [], 0.0, base[0]
+    rows_all, cols_all, starts, orders, length, current = [], [], [], [], 0.0, tour0[0]
     g = graph
     for p in range(max_passes):
-        order = _pass_order(base, p)
-        stops = (order if order[0] != current else order[1:]) + ([order[0]] if p == 0 else [])
+        order = tour0 if p == 0 else _pass_order(approx, orders, current, p)
+        orders.append(order)
+        stops = order[1:]
         starts.append(sum(len(r) for r in rows_all))
         pass_rc = []
         for b in stops:
-            seq = _path(g, node[current], node[b], float(approx[current, b]))
-            r, c = np.unravel_index(cells[seq], m.shape)
+            seq = _path(g, node_rc, node[current], node[b], m.resolution)
+            r, c = node_rc[0][seq], node_rc[1][seq]
             pass_rc.append((r, c))
             keep = _shortcut(comp, r.astype(np.int64), c.astype(np.int64))
             rr, cc = r[keep], c[keep]
+            length += float(np.hypot(np.diff(rr), np.diff(cc)).sum()) * m.resolution
             if rows_all:
                 rr, cc = rr[1:], cc[1:]
             rows_all.append(rr)
             cols_all.append(cc)
             current = b
+            if length >= max_length_m:
+                break
         for r, c in pass_rc:
             used[r, c] = True
-        xy = m.cell_centers(np.concatenate(rows_all), np.concatenate(cols_all))
-        length = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
-        if p >= 1 and length >= min_length_m:
+        if length >= max_length_m or (p >= 1 and length >= min_length_m):
             break
         near = ndimage.distance_transform_edt(~used) * m.resolution <= _REUSE_RADIUS
         g = _reweighted(graph, near.ravel()[cells])
-    return xy, starts
+    return m.cell_centers(np.concatenate(rows_all), np.concatenate(cols_all)), starts
 
 
 def plan_route(m: OccupancyMap, rooms=(), *, seed: int = 0, rate_hz: float = 15.0, robot_radius: float = 0.18,
@@ -171,8 +221,8 @@ def plan_route(m: OccupancyMap, rooms=(), *, seed: int = 0, rate_hz: float = 15.
         raise InputError(f"rate_hz must be positive, got {rate_hz}")
     if margin < m.resolution * math.sqrt(0.5):
         raise InputError(f"margin must be at least {m.resolution * math.sqrt(0.5):.3f} m at this map resolution")
-    path, _ = exploration_path(m, rooms, seed=seed, robot_radius=robot_radius, margin=margin)
     limit = MAX_LENGTH_M if max_length_m is None else min(max_length_m, MAX_LENGTH_M)
+    path, _ = exploration_path(m, rooms, seed=seed, robot_radius=robot_radius, margin=margin, max_length_m=limit)
     poses = truncate(drive(path), limit)
     bad = ~footprint_free(m, poses[:, :2], robot_radius)
     if np.any(bad):  # pragma: no cover - the margin rules this out

@@ -5,6 +5,8 @@ from __future__ import annotations
 import functools
 import math
 
+import numpy as np
+
 from ..errors import InputError
 from ..maps import FREE, OccupancyMap
 from ..trajectory import Trajectory
@@ -48,10 +50,24 @@ def scene_trajectory(scene: Scene, *, seed: int = 0, rate_hz: float = 15.0, robo
     if route not in ROUTE_KINDS:
         raise InputError(f"unknown route {route!r} ({' or '.join(ROUTE_KINDS)})")
     if route == "exploration":
+        if max_length_m is not None:  # a cut of the full route: plan it once
+            full = scene_trajectory(scene, seed=seed, rate_hz=rate_hz, robot_radius=robot_radius, resolution=resolution,
+                                    route=route)
+            return _cut(full, max_length_m)
         return plan_route(m, scene.rooms, seed=seed, rate_hz=rate_hz, robot_radius=robot_radius,
-                          max_length_m=max_length_m, z=scene.floor_z, source=f"{scene.name} ground truth")
+                          z=scene.floor_z, source=f"{scene.name} ground truth")
     return plan_trajectory(m, scene.rooms, seed=seed, rate_hz=rate_hz, robot_radius=robot_radius,
                            max_length_m=max_length_m, z=scene.floor_z, source=f"{scene.name} ground truth")
+
+
+def _cut(t: Trajectory, max_length_m: float) -> Trajectory:
+    """The poses up to the one where the travelled distance first reaches `max_length_m` (as `planner.truncate`)."""
+    if not max_length_m > 0:
+        raise InputError(f"max_length_m must be positive, got {max_length_m}")
+    step = np.linalg.norm(np.diff(t.positions[:, :2], axis=0), axis=1)
+    travelled = np.concatenate([[0.0], np.cumsum(step)])
+    end = int(np.searchsorted(travelled, max_length_m - 1e-9)) + 1
+    return Trajectory(t.timestamps[:end], t.positions[:end], t.quaternions[:end], source=t.source)
 
 
 def characteristics(scene: Scene, *, trajectory: bool = True, seed: int = 0) -> dict:
