@@ -58,23 +58,28 @@ def _door_width(a: str, b: str) -> float:
 
 def _lines(rng: np.random.Generator, extent: float, n: int, c: float) -> list[float] | None:
     """Start positions of up to `n` hallways of width `c` across [0, extent]: a band of rooms 2.6-4.8 m
-    deep on both outer sides, blocks at least 3 m deep between hallways; None when not even one fits."""
+    deep on both outer sides (where two bands leave no room, one hallway runs along an outer wall),
+    blocks at least 3 m deep between hallways; None when not even one hallway fits."""
+    tol = 0.05 + 1e-6  # snapping to 0.1 m moves a line by up to half a step
     for k in range(n, 0, -1):
-        room_for_bands = extent - k * c - (k - 1) * 3.0
-        if room_for_bands < 2 * _MIN_BLOCK:
-            continue
-        hi = min(4.8, room_for_bands / 2)
-        band = [float(rng.uniform(max(_MIN_BLOCK, hi - 1.2), hi)) for _ in range(2)]
-        tol = 0.05 + 1e-6  # snapping to 0.1 m moves a line by up to half a step
-        inner = (extent - sum(band) - k * c) / max(k - 1, 1)
-        xs = [snap(band[0], 0.1)]
-        for _ in range(k - 1):
-            xs.append(snap(xs[-1] + c + inner * rng.uniform(0.9, 1.1), 0.1))
-        if k > 1:
-            xs[-1] = snap(extent - c - band[1], 0.1)
-        if all(b - (a + c) >= _MIN_BLOCK - tol for a, b in zip(xs, xs[1:])) and extent - xs[-1] - c >= _MIN_BLOCK - tol \
-                and xs[0] >= _MIN_BLOCK - tol:
-            return xs
+        for sides in (2, 1) if k > 1 else (2,):
+            room_for_bands = extent - k * c - (k - 1) * 3.0
+            if room_for_bands < sides * _MIN_BLOCK:
+                continue
+            hi = min(4.8, room_for_bands / sides)
+            band = [float(rng.uniform(max(_MIN_BLOCK, hi - 1.2), hi)) for _ in range(2)]
+            if sides == 1:
+                band[int(rng.integers(2))] = 0.0
+            inner = (extent - sum(band) - k * c) / max(k - 1, 1)
+            xs = [snap(band[0], 0.1)]
+            for _ in range(k - 1):
+                xs.append(snap(xs[-1] + c + inner * rng.uniform(0.9, 1.1), 0.1))
+            if k > 1:
+                xs[-1] = snap(extent - c - band[1], 0.1)
+            outer = [xs[0], extent - xs[-1] - c]
+            if all(b - (a + c) >= _MIN_BLOCK - tol for a, b in zip(xs, xs[1:])) \
+                    and all(o < 1e-6 or o >= _MIN_BLOCK - tol for o in outer):
+                return xs
     return None
 
 
@@ -219,7 +224,7 @@ def mansion_plan(rng: np.random.Generator, area: float) -> Plan | None:
     leaves = [b for blk in blocks for b in bsp(rng, blk, target_area=target, min_side=2.2)]
     rooms = [PlanRoom("", "corridor", p) for p in pieces] + [PlanRoom("", "", b) for b in leaves]
     rooms = _kinds(rooms, rng)
-    doors = connect(rng, rooms, wall_t=0.1, door_width=_door_width, n_loops=2 + int(area // 250),
+    doors = connect(rng, rooms, wall_t=0.1, door_width=_door_width, n_loops=2 + int(area >= 90.0) + int(area // 250),
                     leaf_kinds=_LEAF, open_kinds=_OPEN)
     if doors is None:
         return None
