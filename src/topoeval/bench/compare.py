@@ -41,7 +41,7 @@ def _current(records: list[dict], run: Path) -> list[dict]:
         return records  # no usable spec.json: every record counts
     chosen: dict[tuple, dict] = {}
     for rec in records:
-        key = (rec["scene"], rec["method"], rec["condition"], rec.get("seed"))
+        key = (rec.get("scene_source", rec["scene"]), rec["method"], rec["condition"], rec.get("seed"))
         if key in wanted and (key not in chosen or rec["case"] == case_id(*key)):
             chosen[key] = rec
     return list(chosen.values())

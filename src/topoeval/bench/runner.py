@@ -22,7 +22,7 @@ from .. import __version__
 from .._io import check_output_dir, remove_stale_temp
 from ..errors import TopoevalError
 from .spec import BenchSpec
-from .stages import case_id, case_stage, episode_path, simulate_stage
+from .stages import case_id, case_stage, episode_path, scene_fields, simulate_stage
 from .store import Store
 
 Progress = Callable[[str, int, int], None]  # (stage, done, total)
@@ -172,6 +172,20 @@ def _executor(backend: str, jobs: int, scheduler: str | None):
     return _Inline() if jobs <= 1 else _Local(jobs)
 
 
+def _warn_once(notes) -> None:
+    """Each distinct warning of making the episodes (a log's re-timed clock), once: the seeds of a
+    log share it, and its cases give none."""
+    import warnings
+
+    from ..recorded.carmen_clock import ClockWarning
+
+    seen: set[str] = set()
+    for message in (m for ms in notes for m in ms):
+        if message not in seen:
+            seen.add(message)
+            warnings.warn(message, ClockWarning, stacklevel=2)
+
+
 def _save(store: Store, record: dict[str, Any]) -> None:
     """Write a case record; when even that fails the results folder is unusable, and the run stops."""
     try:
@@ -210,6 +224,7 @@ def run_bench(spec: BenchSpec, root: str | os.PathLike, *, jobs: int = 1, backen
             for done, (key, result, why) in enumerate(results, 1):
                 sim[key] = result if why is None else {"ok": False, "error": f"simulate: {why}"}
                 tell("simulate", done, len(episodes))
+        _warn_once(sim[key].get("warnings") or [] for key in episodes)
         todo = []
         for scene, method, condition, seed in cases:
             ep = sim[(scene, seed)]
@@ -217,7 +232,7 @@ def run_bench(spec: BenchSpec, root: str | os.PathLike, *, jobs: int = 1, backen
                 todo.append((scene, method, condition, seed))
                 continue
             cid = case_id(scene, method, condition, seed)
-            records[cid] = {"case": cid, "scene": scene, "method": method, "condition": condition, "seed": seed,
+            records[cid] = {"case": cid, **scene_fields(spec, scene), "method": method, "condition": condition, "seed": seed,
                             "status": "failed", "stage": "simulate", "error": ep["error"], "trace": ep.get("trace", "")}
             _save(store, records[cid])
         tell("cases", 0, len(todo))
@@ -226,7 +241,7 @@ def run_bench(spec: BenchSpec, root: str | os.PathLike, *, jobs: int = 1, backen
             for done, (key, rec, why) in enumerate(results, 1):
                 if why is not None:
                     scene, method, condition, seed = key
-                    rec = {"case": case_id(*key), "scene": scene, "method": method, "condition": condition,
+                    rec = {"case": case_id(*key), **scene_fields(spec, scene), "method": method, "condition": condition,
                            "seed": seed, "status": "failed", "stage": "worker", "error": why}
                     _save(store, rec)
                 records[rec["case"]] = rec

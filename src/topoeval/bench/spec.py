@@ -22,7 +22,8 @@ CONDITIONS = ("gt", "paper")  # ground-truth poses; odometry with the paper's no
 class BenchSpec:
     """A benchmark: every case is (scene, method, condition, seed).
 
-    scenes: scene names (suite names, "KIND:SEED", mesh or map files); methods: registered mapper
+    scenes: scene names (suite names, "KIND:SEED", mesh or map files, "carmen:LOG" for a recorded
+    CARMEN log; "real-2d:DIR" is expanded to every *.log / *.log.gz log in DIR); methods: registered mapper
     names, dotted paths "module:Class", or "graphs:DIR" for precomputed graph files
     (DIR/<scene>/<condition>.<any graph format>, optionally DIR/<scene>/<condition>.tum for the
     method's own trajectory). conditions: "gt" feeds the mapper ground-truth poses, "paper" the
@@ -74,6 +75,17 @@ def _names(value: Any) -> tuple[str, ...]:
     if dup is not None:
         raise ValueError(f"lists {dup!r} twice")
     return tuple(names)
+
+
+def _scenes(value: Any) -> tuple[str, ...]:
+    """Scene names, with each "real-2d:DIR" expanded to the CARMEN logs in DIR (see bench.recorded)."""
+    from .recorded import expand
+
+    names = expand(_names(value))
+    dup = next((n for i, n in enumerate(names) if n in names[:i]), None)
+    if dup is not None:
+        raise ValueError(f"lists {dup!r} twice")
+    return names
 
 
 def _conditions(value: Any) -> tuple[str, ...]:
@@ -174,7 +186,7 @@ def _method_params(value: Any) -> dict[str, dict[str, Any]]:
 
 
 CHECKS = {
-    "scenes": _names, "methods": _names, "conditions": _conditions, "seeds": _seeds,
+    "scenes": _scenes, "methods": _names, "conditions": _conditions, "seeds": _seeds,
     "sensor": _choice(_sensors, "simulated sensor"), "noise": _choice(_noises, "odometry noise model"),
     "max_length_m": _max_length, "map_resolution": _resolution, "method_params": _method_params, "overlays": _bool,
 }
@@ -278,10 +290,13 @@ def validate(spec: BenchSpec, where: str = "bench") -> None:
     from ..mappers.base import make_params
     from ..mappers.registry import mapper_class
     from ..scenes.suite import scene_spec
+    from .recorded import check_log, is_log_scene
     from .store import method_label
 
     for scene in spec.scenes:
-        if not Path(scene).is_file() and scene_spec(scene).seed < 0:
+        if is_log_scene(scene):
+            check_log(scene)
+        elif not Path(scene).is_file() and scene_spec(scene).seed < 0:
             raise TopoevalError(f"scene {scene!r}: the seed after ':' must not be negative")
     labels: dict[str, str] = {}
     for method in spec.methods:

@@ -12,34 +12,66 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
+from .recorded import base_name, content_hash, episode_settings, is_log_scene, make_log_episode, scene_labels
 from .spec import BenchSpec
 from .store import Store, key_of, method_label, precomputed_digest, safe, unique_name
 
 
 def episode_key(spec: BenchSpec, scene: str, seed: int) -> str:
+    if is_log_scene(scene):  # the log's content, not its path; its own sensor, not spec.sensor
+        return key_of("log-episode", __version__, content_hash(scene), seed, spec.noise, spec.max_length_m,
+                      spec.map_resolution, episode_settings())
     return key_of("episode", __version__, scene, seed, spec.sensor, spec.noise, spec.max_length_m, spec.map_resolution)
 
 
+def truth_key(spec: BenchSpec, scene: str, seed: int, ekey: str) -> tuple[str, int | None]:
+    """(key, seed) of what an episode's ground truth depends on: the episode, except for a log,
+    whose map and corrected poses are the same for every seed and noise (only its odometry differs)."""
+    if is_log_scene(scene):
+        return key_of("log-truth", __version__, content_hash(scene), spec.max_length_m, spec.map_resolution,
+                      episode_settings()), None
+    return ekey, seed
+
+
+def scene_label(spec: BenchSpec, scene: str) -> str:
+    """The scene's name in records and tables (a log's base name; see recorded.scene_labels)."""
+    return scene_labels(spec.scenes).get(scene, scene) if is_log_scene(scene) else scene
+
+
 def episode_path(store: Store, spec: BenchSpec, scene: str, seed: int) -> Path:
-    return store.path("episodes", f"{safe(scene)}-s{seed}-{episode_key(spec, scene, seed)}.episode")
+    name = safe(scene_label(spec, scene))
+    return store.path("episodes", f"{name}-s{seed}-{episode_key(spec, scene, seed)}.episode")
+
+
+def _warnings_path(path: Path) -> Path:
+    return path.with_name(path.name + ".warnings.json")
 
 
 def simulate_stage(root: str, spec: BenchSpec, scene: str, seed: int) -> dict[str, Any]:
-    """Simulate one episode (if not stored yet). Returns {ok, path, seconds, cached, error}."""
+    """Simulate one episode, or make it from a recorded log (if not stored yet).
+    Returns {ok, path, seconds, cached, warnings, error}; warnings: what making it warned of
+    (stored beside the episode, so that a resumed run shows them too)."""
     from ..scenes import open_scene
     from ..sim import simulate
 
     store = Store(root)
     path = episode_path(store, spec, scene, seed)
     if path.exists():
-        return {"ok": True, "path": str(path), "cached": True, "seconds": 0.0}
+        return {"ok": True, "path": str(path), "cached": True, "seconds": 0.0,
+                "warnings": store.read_json(_warnings_path(path)) or []}
     t0 = time.perf_counter()
+    notes: list[str] = []
     try:
-        simulate(open_scene(scene), out=path, sensor=spec.sensor, noise=spec.noise, seed=seed, max_length_m=spec.max_length_m,
-                 map_resolution=spec.map_resolution)
+        if is_log_scene(scene):
+            notes = make_log_episode(scene, path, noise=spec.noise, seed=seed, map_resolution=spec.map_resolution,
+                                     max_length_m=spec.max_length_m)
+            store.write_json(_warnings_path(path), notes)
+        else:
+            simulate(open_scene(scene), out=path, sensor=spec.sensor, noise=spec.noise, seed=seed,
+                     max_length_m=spec.max_length_m, map_resolution=spec.map_resolution)
     except Exception as err:  # recorded, and the other cases go on
         return {"ok": False, "error": f"simulate: {type(err).__name__}: {err}", "trace": traceback.format_exc()}
-    return {"ok": True, "path": str(path), "cached": False, "seconds": time.perf_counter() - t0}
+    return {"ok": True, "path": str(path), "cached": False, "seconds": time.perf_counter() - t0, "warnings": notes}
 
 
 def _precomputed(method: str, scene: str, condition: str):
@@ -56,15 +88,17 @@ def _precomputed(method: str, scene: str, condition: str):
     return load_graph(graphs[0]), (read_tum(tum) if tum.exists() else None)
 
 
-def ground_truth_stage(store: Store, spec: BenchSpec, scene: str, seed: int, ekey: str, episode, timings: dict):
+def ground_truth_stage(store: Store, spec: BenchSpec, scene: str, seed: int | None, ekey: str, episode,
+                       timings: dict):
     """The episode's ground truth (scored region, navigation pairs and their lengths), shared by
-    every method and condition of the scene: read from the store, or built and stored."""
+    every method and condition of the scene: read from the store, or built and stored. ekey: the
+    key of what it depends on; seed None: the same for every seed (see `truth_key`)."""
     from ..errors import TopoevalError
     from ..metrics.ground_truth import SETTINGS, GroundTruth, build_ground_truth
 
     cfg = spec.eval
     tkey = key_of("ground-truth", ekey, {k: cfg.to_dict()[k] for k in SETTINGS}, __version__)
-    tpath = store.path("ground_truth", f"{safe(scene)}-s{seed}-{tkey}.npz")
+    tpath = store.path("ground_truth", f"{safe(scene)}{'' if seed is None else f'-s{seed}'}-{tkey}.npz")
     if tpath.exists():
         try:
             truth = GroundTruth.load(tpath, episode.gt_map)
@@ -79,8 +113,15 @@ def ground_truth_stage(store: Store, spec: BenchSpec, scene: str, seed: int, eke
     return truth
 
 
+def scene_fields(spec: BenchSpec, scene: str) -> dict[str, str]:
+    """A case record's scene: its name in tables, and for a log the scene as given ("carmen:PATH")."""
+    name = scene_label(spec, scene)
+    return {"scene": name} if name == scene else {"scene": name, "scene_source": scene}
+
+
 def case_id(scene: str, method: str, condition: str, seed: int) -> str:
-    return f"{unique_name(scene)}__{method_label(method)}__{condition}__s{seed}"
+    name = f"{safe(base_name(scene))[:64]}-{key_of(scene)[:8]}" if is_log_scene(scene) else unique_name(scene)
+    return f"{name}__{method_label(method)}__{condition}__s{seed}"
 
 
 def case_stage(root: str, spec: BenchSpec, scene: str, method: str, condition: str, seed: int) -> dict[str, Any]:
@@ -92,7 +133,9 @@ def case_stage(root: str, spec: BenchSpec, scene: str, method: str, condition: s
 
     store = Store(root)
     cid = case_id(scene, method, condition, seed)
-    record: dict[str, Any] = {"case": cid, "scene": scene, "method": method, "condition": condition, "seed": seed}
+    name = scene_label(spec, scene)
+    record: dict[str, Any] = {"case": cid, **scene_fields(spec, scene), "method": method, "condition": condition,
+                              "seed": seed}
     timings: dict[str, float] = {}
     stage = "episode"
     try:
@@ -103,9 +146,9 @@ def case_stage(root: str, spec: BenchSpec, scene: str, method: str, condition: s
         params = spec.method_params.get(method, {})
         est = episode.odom_trajectory() if condition == "paper" else episode.gt_trajectory()
         if method.startswith("graphs:"):
-            graph, user_traj = _precomputed(method, scene, condition)
+            graph, user_traj = _precomputed(method, name, condition)
             est = user_traj or est
-            gkey = key_of("user-graph", ekey, method, condition, precomputed_digest(method, scene, condition))
+            gkey = key_of("user-graph", ekey, method, condition, precomputed_digest(method, name, condition))
         else:
             gkey = key_of("graph", ekey, method, params, condition)
             gpath = store.path("graphs", f"{cid}-{gkey}.json")
@@ -126,16 +169,17 @@ def case_stage(root: str, spec: BenchSpec, scene: str, method: str, condition: s
         if vpath.exists() and (opath.exists() or not spec.overlays):
             result = EvalResult.load(vpath)
         else:
-            truth = ground_truth_stage(store, spec, scene, seed, ekey, episode, timings)
+            tkey, tseed = truth_key(spec, scene, seed, ekey)
+            truth = ground_truth_stage(store, spec, name, tseed, tkey, episode, timings)
             t0 = time.perf_counter()
             result = evaluate(graph, episode.gt_map, episode.gt_trajectory(), est, spec.eval,
-                              inputs={"scene": scene, "method": method, "condition": condition, "seed": seed,
+                              inputs={"scene": name, "method": method, "condition": condition, "seed": seed,
                                       "episode": str(ep_path)}, ground_truth=truth)
             timings["evaluate"] = time.perf_counter() - t0
             if spec.overlays:
                 from ..plot import plot_result
 
-                plot_result(result, episode.gt_map, opath, title=f"{scene} · {method} · {condition}",
+                plot_result(result, episode.gt_map, opath, title=f"{name} · {method} · {condition}",
                             trajectory=episode.gt_trajectory())
             result.save(vpath)
         record.update(status="ok", keys={"episode": ekey, "graph": gkey, "eval": vkey}, eval=str(vpath),

@@ -3,6 +3,7 @@
     results/
       spec.json                 the resolved benchmark (config, versions, seeds)
       cache/episodes/*.episode  simulated episodes, one per (scene, seed, sensor, noise, length)
+                                and episodes of recorded logs, one per (log content, seed, noise, length)
       cache/graphs/*.json       mapper outputs, one per (episode, method, parameters, poses)
       cache/ground_truth/*.npz  scored region and navigation pairs, one per (episode, the settings they use)
       cache/evals/*.json        evaluation results, one per (graph, evaluation config)

@@ -18,6 +18,7 @@ orders the scans, else re-timed from message order (`carmen_clock`).
 
 from __future__ import annotations
 
+import dataclasses
 import gzip
 import io
 import math
@@ -221,6 +222,18 @@ def write_carmen(path: str | os.PathLike, *, timestamps: np.ndarray, ranges: np.
     return Path(path)
 
 
+def _cut(log: CarmenLog, max_length_m: float) -> CarmenLog:
+    """The scans of `log` up to `max_length_m` metres of laser path (at least one), and the ODOM
+    lines up to the last of them."""
+    if not max_length_m > 0:
+        raise InputError(f"{log.path}: max length must be positive, got {max_length_m}")
+    seg = np.linalg.norm(np.diff(log.laser_poses[:, :2], axis=0), axis=1)
+    n = max(1, int(np.searchsorted(np.concatenate([[0.0], np.cumsum(seg)]), max_length_m, side="right")))
+    m = int(np.searchsorted(log.odom_timestamps, log.timestamps[n - 1], side="right"))
+    return dataclasses.replace(log, timestamps=log.timestamps[:n], ranges=log.ranges[:n], laser_poses=log.laser_poses[:n],
+                               odom_poses=log.odom_poses[:n], odom_timestamps=log.odom_timestamps[:m], odom=log.odom[:m])
+
+
 def carmen_episode(
     path: str | os.PathLike,
     out: str | os.PathLike,
@@ -241,6 +254,7 @@ def carmen_episode(
     message_period: float = MESSAGE_PERIOD,
     scan_rate: float | None = None,
     allow_drop: bool = False,
+    max_length_m: float | None = None,
 ) -> Path:
     """Turn a CARMEN log into an episode at `out`; returns the path.
 
@@ -250,10 +264,13 @@ def carmen_episode(
     laser frame at `laser_height` above the floor (logs carry no height). The ground-truth map
     is ray-cast from the scans at the ground-truth poses (see `gridmap`). clock, message_period,
     scan_rate, allow_drop: how the scans get their times (`read_carmen`); meta "clock" says how.
+    max_length_m: keep only the scans up to this much ground-truth path (None: all).
     """
     log = read_carmen(path, clock=clock, message_period=message_period, scan_rate=scan_rate, allow_drop=allow_drop)
     noise_name, model = resolve_noise(noise, noise_options)
-    rmax = float(max_range) if max_range is not None else log.max_range()
+    rmax = float(max_range) if max_range is not None else log.max_range()  # of the whole log, cut or not
+    if max_length_m is not None:
+        log = _cut(log, max_length_m)
     fov = math.radians(fov_deg) if fov_deg is not None else log.fov()
     if not (rmax > 0 and 0 < fov <= 2 * math.pi):
         raise InputError(f"{path}: need max_range > 0 and 0 < fov <= 360 degrees")
