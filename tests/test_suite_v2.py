@@ -116,3 +116,12 @@ def test_scenes_list_suite_v2_quick():
     assert "suite-v1" in r.output and "build s" not in r.output
     r = CliRunner().invoke(app, ["scenes", "list", "--suite", "v3"])
     assert r.exit_code != 0 and "unknown scene suite 'v3'" in str(r.exception)
+
+
+def test_every_suite_v2_route_explores():
+    # about 5 s of CPU for the whole suite: build, slice, plan
+    for name in list_scenes(suite="suite-v2"):
+        c = characteristics(get_scene(name))
+        assert 100 <= c["trajectory_m"] <= 600.2, name
+        assert c["revisits"] >= c["rooms"], name
+        assert c["revisit_m"] >= 0.2 * c["trajectory_m"], name
