@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from topoeval.bench import make_spec, run_bench
+from topoeval.bench.compare import compare_runs
 from topoeval.bench.recorded import scene_labels
 from topoeval.bench.stages import episode_key
 from topoeval.cli import main
@@ -68,6 +69,16 @@ def test_bench_on_a_log_through_the_installed_command(tmp_path):
     again = run_bench(make_spec(scenes=[f"carmen:{log}"], methods=["localgrid"], seeds=[0]), out)
     assert {r["case"] for r in again} == recs.keys() and all(r["status"] == "ok" for r in again)
     assert {p: p.stat().st_mtime_ns for p in (out / "cache").rglob("*") if p.is_file()} == stamps
+    # precomputed graphs of a log are found under its name in the tables
+    mine = tmp_path / "mine" / "room-corrected"
+    mine.mkdir(parents=True)
+    for condition in ("gt", "paper"):
+        shutil.copy(next((out / "cache" / "graphs").glob(f"*__{condition}__s0-*.json")), mine / f"{condition}.json")
+    theirs = run_bench(make_spec(scenes=[f"carmen:{log}"], methods=[f"graphs:{mine.parent}"], seeds=[0]), tmp_path / "res2")
+    assert [r["status"] for r in theirs] == ["ok", "ok"], [r.get("error") for r in theirs]
+    # compare reads the log's cases as the run's own
+    rows, _ = compare_runs([out])
+    assert sorted((r["condition"], r["scenes"]) for r in rows) == [("gt", 1), ("paper", 1)]
 
 
 def test_episode_key_follows_the_content_not_the_path(tmp_path):
