@@ -121,11 +121,13 @@ def test_real_2d_folder_and_spec_file(tmp_path):
     ("carmen:{tmp}/empty", "is a folder (for every log in it use real-2d:"),
     ("real-2d:{tmp}/empty", "no CARMEN logs (*.log, *.log.gz) in"),
     ("real-2d:{tmp}/nope", "is not a folder of CARMEN logs"),
+    ("{tmp}/room.log", "a CARMEN log is given as carmen:"),
 ])
 def test_bad_scene_is_one_line_before_any_work(tmp_path, capsys, scene, message):
     (tmp_path / "notes.txt").write_text("PARAM x 1 host 0\n" + "hello world\n" * 300)
     (tmp_path / "binary.log.gz").write_bytes(gzip.compress(bytes(range(256)) * 4))
     (tmp_path / "empty").mkdir()
+    _room_log(tmp_path / "room.log", n=2)
     out = tmp_path / "res"
     assert main(["bench", "--scene", scene.format(tmp=tmp_path), "--method", "localgrid", "--out", str(out)]) == 1
     err = capsys.readouterr().err.strip()

@@ -290,12 +290,14 @@ def validate(spec: BenchSpec, where: str = "bench") -> None:
     from ..mappers.base import make_params
     from ..mappers.registry import mapper_class
     from ..scenes.suite import scene_spec
-    from .recorded import check_log, is_log_scene
+    from .recorded import LOG_SUFFIXES, check_log, is_log_scene
     from .store import method_label
 
     for scene in spec.scenes:
         if is_log_scene(scene):
             check_log(scene)
+        elif scene.endswith(LOG_SUFFIXES) and Path(scene).is_file():
+            raise TopoevalError(f"scene {scene!r}: a CARMEN log is given as carmen:{scene}")
         elif not Path(scene).is_file() and scene_spec(scene).seed < 0:
             raise TopoevalError(f"scene {scene!r}: the seed after ':' must not be negative")
     labels: dict[str, str] = {}
