@@ -228,7 +228,17 @@ def test_success_and_spl_on_two_rooms():
     g = TopoGraph.from_lists(list(enumerate(pts)), [(0, 1), (1, 2), (2, 3), (3, 4), (0, 5), (4, 6)],
                              frame="ground_truth")
     r = evaluate(g, two_rooms(), config=CFG)
-    assert r["success"] == 1.0 and 0 < r["spl"] <= 1
+    assert r["success"] == 1.0
+    # SPL by hand on two pairs: (1.5, 2.5) -> (9.5, 2.5) straight through the door along the graph, SPL 1;
+    # (2.5, 0.5) -> (8.5, 4.5), whose straight line passes the door (y 2.17 at x 5, 2.83 at x 6), by the
+    # graph's detour 5-0-1-2-3-4-6 of 8 + 2 sqrt(5)
+    w = GridWorld(two_rooms())
+    starts, goals = np.array([[1.5, 2.5], [2.5, 0.5]]), np.array([[9.5, 2.5], [8.5, 4.5]])
+    gt = np.array([8.0, math.hypot(6, 4)])
+    np.testing.assert_allclose(w.shortest_path_lengths(starts, goals), gt, rtol=1e-12)
+    out = navigate(w, g.positions, g.edges, np.zeros(g.num_edges, bool), NavPairs(starts, goals, gt, 50))
+    assert out.success.tolist() == [True, True]
+    np.testing.assert_allclose(out.spl, [1.0, math.hypot(6, 4) / (8 + 2 * math.sqrt(5))], rtol=1e-12)
     cut = TopoGraph.from_lists(list(enumerate(pts)), [(0, 1), (3, 4), (0, 5), (4, 6)], frame="ground_truth")
     r2 = evaluate(cut, two_rooms(), config=CFG)
     reasons = r2.diagnostics["navigation"]["failure_reasons"]
