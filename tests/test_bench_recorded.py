@@ -59,7 +59,8 @@ def test_bench_on_a_log_through_the_installed_command(tmp_path):
         assert r["status"] == "ok" and r["scene"] == "room-corrected" and r["scene_source"] == f"carmen:{log}"
         assert r["values"]["components"] == 1
     table = (out / "tables" / "success.md").read_text()
-    assert "| room-corrected |" in table and "room-corrected" in (out / "report.html").read_text()
+    report = (out / "report.html").read_text()
+    assert "| room-corrected |" in table and "room-corrected" in report and "recorded logs (carmen:)" in report
     episodes = sorted((out / "cache" / "episodes").glob("*.episode"))
     assert len(episodes) == 1  # one episode serves both conditions
     ep = open_episode(episodes[0])

@@ -129,7 +129,9 @@ def _settings(s: dict) -> list[list[str]]:
     rows = [
         ("scenes", ", ".join(s.get("scenes", [])), ""),
         ("seeds", ", ".join(str(x) for x in s.get("seeds", [])), "trajectory, odometry noise and range noise"),
-        ("sensor", s.get("sensor", ""), "simulated range sensor (docs/episodes.md)"),
+        ("sensor", s.get("sensor", ""), "simulated range sensor (docs/episodes.md)"
+         + ("; recorded logs (carmen:) keep their own laser, and their seeds draw only the odometry "
+            "noise (docs/benchmark.md)" if any(str(x).startswith("carmen:") for x in s.get("scenes", [])) else "")),
         ("odometry noise", s.get("noise", ""), _noise_help(str(s.get("noise", "")))),
         ("trajectory length", "whole trajectory" if s.get("max_length_m") is None else f"cut at {s['max_length_m']:g} m",
          ""),
