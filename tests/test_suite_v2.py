@@ -125,3 +125,26 @@ def test_every_suite_v2_route_explores():
         assert 100 <= c["trajectory_m"] <= 600.2, name
         assert c["revisits"] >= c["rooms"], name
         assert c["revisit_m"] >= 0.2 * c["trajectory_m"], name
+
+
+def test_astar_paths_are_as_short_as_dijkstra():
+    from scipy.sparse import csgraph
+
+    from topoeval.scenes.planner import _grid_graph
+    from topoeval.scenes.routes import _astar
+
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        ok = rng.random((30, 40)) > 0.3
+        clearance = rng.random(ok.shape)
+        graph, cells, _ = _grid_graph(ok, clearance, 0.05)
+        rows, cols = (np.asarray(v, dtype=np.int64) for v in np.unravel_index(cells, ok.shape))
+        dist = csgraph.dijkstra(graph, indices=0)
+        for b in rng.choice(len(cells), 20, replace=False):
+            seq = _astar(graph.indptr, graph.indices, graph.data, rows, cols, 0, int(b), 0.05)
+            if not np.isfinite(dist[b]):
+                assert len(seq) == 0
+                continue
+            assert seq[0] == 0 and seq[-1] == b
+            cost = sum(graph[int(u), int(v)] for u, v in zip(seq, seq[1:]))
+            assert cost == pytest.approx(dist[b])

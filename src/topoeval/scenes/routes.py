@@ -1,13 +1,13 @@
 """Exploration routes: several passes through every room, like an exploration run that comes back.
 
-The route of a suite-v2 scene. Pass 1 is the closed tour of `planner` (a goal per room, ordered by
-nearest neighbour and 2-opt). Every further pass visits the same goals in another order: pass 2 the
-reverse of pass 1 starting halfway round it, pass 3 forward from a third of the way, pass 4 reverse
-from a quarter, and so on; so a room is seen again from the other direction and only after a long detour.
-Paths of a later pass pay three times the cost on cells within 0.6 m of the earlier passes, so
-where the layout has loops they go through other doors and hallways. Passes are added until the
-route is at least `min_length_m` long (two at least, six at most); the route is then cut at
-`max_length_m`.
+The route of a suite-v2 scene. Pass 1 is a closed tour as in `planner` (a goal per room, ordered
+by nearest neighbour and 2-opt). Every further pass visits all goals again, from where the last
+one ended, in a new order: a tour in which goals that were neighbours in an earlier pass are kept
+apart, run backwards on every other pass; so a room is seen again only after a long detour, and
+often from the other direction. Paths of a later pass pay four times the cost on cells within
+0.6 m of the earlier passes, so where the layout has loops they go through other doors and
+hallways. Passes are added until the route is at least `min_length_m` long (two at least, six at
+most); planning stops once it is `max_length_m` (600 m) long.
 
 Distances for ordering come from a 0.2 m grid (fast and close enough to order goals); the paths
 themselves are exact shortest paths on the 0.05 m grid (A*).
