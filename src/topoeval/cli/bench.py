@@ -39,7 +39,8 @@ def register(app: typer.Typer) -> None:
     def bench_cmd(
         out_dir: Path = typer.Option(Path("results"), "--out", "-o", help="Results folder (reused: a rerun resumes)."),
         quick: bool = typer.Option(False, "--quick", help="A first look: 3 small scenes, 40 m trajectories.", metavar=FLAG),
-        scene: Optional[list[str]] = typer.Option(None, "--scene", help="Scene (repeatable); default: the suite."),
+        scene: Optional[list[str]] = typer.Option(None, "--scene", help="Scene: a suite name, KIND:SEED, a mesh or map file, carmen:LOG (a CARMEN log) or real-2d:DIR "
+                                          "(every *.log / *.log.gz in DIR). Repeatable; default: the suite."),
         method: Optional[list[str]] = typer.Option(
             None, "--method", help="Mapper name, 'module:Class', or 'graphs:DIR' (repeatable); default: all registered."),
         poses: Optional[list[str]] = typer.Option(
