@@ -1,4 +1,5 @@
-"""The command line through its real entry point."""
+"""The command line through the installed `topoeval` executable, in a subprocess: exit codes, the one
+stderr line of a user or usage error, and what a run prints and writes."""
 
 import json
 import subprocess
@@ -6,13 +7,19 @@ import sys
 
 import pytest
 
-from topoeval.cli import main
+from test_hostile_inputs import run_cli
+
+
+def _run(args, cwd):
+    rc, out, err, _ = run_cli(args, cwd)
+    return rc, out, err
 
 
 @pytest.fixture(scope="module")
 def example(tmp_path_factory):
     folder = tmp_path_factory.mktemp("ex")
-    assert main(["example", str(folder)]) == 0
+    rc, _, err = _run(["example", str(folder)], folder)
+    assert rc == 0, err
     return folder
 
 
@@ -21,15 +28,15 @@ def eval_args(ex):
             "--gt-traj", str(ex / "gt.tum"), "--est-traj", str(ex / "est.tum")]
 
 
-def test_eval_writes_a_self_describing_result(example, tmp_path, capsys):
+def test_eval_writes_a_self_describing_result(example, tmp_path):
     out = tmp_path / "r.json"
-    assert main(["eval", *eval_args(example), "--out", str(out), "--set", "nav_pairs=300"]) == 0
-    printed = capsys.readouterr().out
+    rc, printed, err = _run(["eval", *eval_args(example), "--out", str(out), "--set", "nav_pairs=300"], tmp_path)
+    assert (rc, err) == (0, "")
     for label in ("Components", "Coverage", "Consistency", "P_obstacle", "Success", "SPL", "better is"):
         assert label in printed
     r = json.loads(out.read_text())
     assert r["format"] == "topoeval-result" and r["config"]["nav_pairs"] == 300 and r["topoeval_version"]
-    assert r["inputs"]["graph"].endswith("graph.json")
+    assert r["inputs"]["graph"] == str(example / "graph.json")
     assert set(r["metrics"]) >= {"components", "coverage", "consistency", "p_obstacle", "success", "spl"}
     assert r["metrics"]["p_obstacle"]["better"] == "lower"
     assert "failed_pairs" in r["diagnostics"]["navigation"]
@@ -37,27 +44,32 @@ def test_eval_writes_a_self_describing_result(example, tmp_path, capsys):
 
 def test_same_command_same_numbers(example, tmp_path):
     for name in ("a.json", "b.json"):
-        assert main(["eval", *eval_args(example), "--out", str(tmp_path / name)]) == 0
+        assert _run(["eval", *eval_args(example), "--out", str(tmp_path / name)], tmp_path)[0] == 0
     a, b = (json.loads((tmp_path / n).read_text())["metrics"] for n in ("a.json", "b.json"))
     assert a == b
 
 
-def test_config_file_and_printout(example, tmp_path, capsys):
-    assert main(["config"]) == 0
-    text = capsys.readouterr().out
+def test_config_file_and_printout(example, tmp_path):
+    rc, text, err = _run(["config"], tmp_path)
+    assert (rc, err) == (0, "")
     assert "coverage_radius: 5.0" in text and "nav_pairs: 1000" in text
     cfg = tmp_path / "c.yaml"
     cfg.write_text(text.replace("nav_pairs: 1000", "nav_pairs: 50"))
     out = tmp_path / "r.json"
-    assert main(["eval", *eval_args(example), "--config", str(cfg), "--out", str(out)]) == 0
+    assert _run(["eval", *eval_args(example), "--config", str(cfg), "--out", str(out)], tmp_path)[0] == 0
     assert json.loads(out.read_text())["config"]["nav_pairs"] == 50
 
 
 def test_plot(example, tmp_path):
     for suffix in ("png", "svg"):
         out = tmp_path / f"fig.{suffix}"
-        assert main(["plot", *eval_args(example), "--out", str(out), "--set", "nav_pairs=50"]) == 0
+        rc, _, err = _run(["plot", *eval_args(example), "--out", str(out), "--set", "nav_pairs=50"], tmp_path)
+        assert (rc, err) == (0, "")
         assert out.stat().st_size > 1000
+
+
+def one_line_error(err: str, message: str) -> bool:
+    return err.startswith("error: ") and err.count("\n") == 1 and message in err
 
 
 @pytest.mark.parametrize("args, message", [
@@ -65,54 +77,60 @@ def test_plot(example, tmp_path):
     (["--graph", "missing.json"], "missing.json: graph file not found"),
     (["--set", "nav_pairs=-3"], "nav_pairs must be in [0, 1000000], got -3"),
     (["--set", "bogus=1"], "unknown key 'bogus'"),
+    (["--set", "nav_pairs"], "config override 'nav_pairs' must look like key=value"),
 ])
-def test_user_errors_are_one_line(example, tmp_path, capsys, args, message):
+def test_user_errors_are_one_line_and_exit_1(example, tmp_path, args, message):
     base = dict(zip(eval_args(example)[::2], eval_args(example)[1::2]))
     for flag, value in zip(args[::2], args[1::2]):
         base[flag] = value if flag == "--set" else str(tmp_path / value)
     argv = ["eval"] + [x for kv in base.items() for x in kv]
     if "--set" in args:
         argv += ["--set", args[1]]
-    assert main(argv) == 1
-    err = capsys.readouterr().err.strip()
-    assert err.startswith("error: ") and message in err and len(err.splitlines()) == 1
+    rc, out, err = _run(argv, tmp_path)
+    assert (rc, out) == (1, "") and one_line_error(err, message), err
 
 
-def test_malformed_graph_and_trajectory(example, tmp_path, capsys):
+@pytest.mark.parametrize("args, message", [
+    (["eval", "--bogus"], "No such option: --bogus"),
+    (["eval", "--graph", "g.json"], "Missing option '--map' / '-m'. (see 'topoeval eval --help')"),
+    (["nosuchcmd"], "No such command 'nosuchcmd'. (see 'topoeval --help')"),
+])
+def test_usage_errors_are_one_line_and_exit_2(tmp_path, args, message):
+    rc, out, err = _run(args, tmp_path)
+    assert (rc, out) == (2, "") and one_line_error(err, message), err
+
+
+def test_malformed_graph_and_trajectory(example, tmp_path):
     bad = tmp_path / "g.json"
     bad.write_text('{"format": "topoeval-graph", "version": 1, "vertices": [{"id": 0, "position": [1, ')
-    assert main(["eval", "--map", str(example / "map.yaml"), "--graph", str(bad)]) == 1
-    assert "malformed JSON" in capsys.readouterr().err
+    rc, _, err = _run(["eval", "--map", str(example / "map.yaml"), "--graph", str(bad)], tmp_path)
+    assert rc == 1 and one_line_error(err, f"{bad}: malformed JSON"), err
     nan = tmp_path / "nan.json"
     nan.write_text('{"nodes": [{"id": 0, "x": NaN, "y": 0}], "links": []}')
-    assert main(["eval", "--map", str(example / "map.yaml"), "--graph", str(nan)]) == 1
-    assert "NaN" in capsys.readouterr().err
+    rc, _, err = _run(["eval", "--map", str(example / "map.yaml"), "--graph", str(nan)], tmp_path)
+    assert rc == 1 and one_line_error(err, "NaN"), err
     short = tmp_path / "gt.tum"
     short.write_text("0 1 1 0 0 0 0 1\n1 2 1 0 0 0 0 1\n")
     args = eval_args(example)
     args[5] = str(short)
-    assert main(["eval", *args]) == 1
-    assert "no pose within" in capsys.readouterr().err
+    rc, _, err = _run(["eval", *args], tmp_path)
+    assert rc == 1 and one_line_error(err, "no pose within"), err
 
 
-def test_console_script_runs():
+def test_console_script_runs(tmp_path):
+    rc, out, err = _run(["--help"], tmp_path)
+    assert (rc, err) == (0, "") and "eval" in out
+    # python -m topoeval is the same program
     out = subprocess.run([sys.executable, "-m", "topoeval", "--help"], capture_output=True, text=True)
     assert out.returncode == 0 and "eval" in out.stdout
 
 
-def test_graph_options_reach_the_reader(example, capsys):
-    assert main(["eval", *eval_args(example), "--graph-option", "topic=/graph"]) == 1
-    assert "takes no option 'topic'" in capsys.readouterr().err
+def test_graph_options_reach_the_reader(example, tmp_path):
+    rc, _, err = _run(["eval", *eval_args(example), "--graph-option", "topic=/graph"], tmp_path)
+    assert rc == 1 and one_line_error(err, "takes no option 'topic'"), err
 
 
 # --- several graphs, and the scored region, through the installed executable -----------------------
-def _run(args, cwd):
-    from test_hostile_inputs import run_cli
-
-    rc, out, err, _ = run_cli(args, cwd)
-    return rc, out, err
-
-
 def test_eval_compares_several_graphs_in_one_table(example, tmp_path):
     other = tmp_path / "b" / "graph.json"
     other.parent.mkdir()
