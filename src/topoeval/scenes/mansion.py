@@ -1,8 +1,8 @@
-"""Large cluttered homes ("mansion"): 50-1000 m², 5-30 rooms, a grid of long hallways with loops.
+"""Large cluttered homes ("mansion"): 50-1000 m², about 5-30 rooms, a grid of long hallways with loops.
 
-The scenes of suite-v2, sized like the Matterport3D houses: hallways form rings (two parallel
-hallways joined at both ends, more rings from 300 m²) with rooms in bands along the outer walls and
-in the blocks between hallways; bathrooms, closets and laundries get 0.7 m doors, bedrooms and
+The scenes of suite-v2, sized like the Matterport3D houses: from 180 m² hallways form rings (two
+parallel hallways joined at both ends, more rings from 350 m² and 650 m²; one hallway below 180 m²)
+with rooms in bands along the outer walls and in the blocks between hallways; bathrooms, closets and laundries get 0.7 m doors, bedrooms and
 studies 0.8 m; extra doors between rooms close more loops. Rooms hold more furniture than in
 suite-v1 (`CATALOG_V2`): console tables in hallways, armchairs, side tables, dressers, more shelves.
 """
@@ -205,7 +205,7 @@ def _kinds(rooms: list[PlanRoom], rng: np.random.Generator) -> list[PlanRoom]:
 
 
 @register_generator("mansion", (50.0, 1000.0),
-                    "a large cluttered home: rings of long hallways, 5-30 rooms, narrow doors", CATALOG_V2)
+                    "a large cluttered home: rings of long hallways, about 5-30 rooms, narrow doors", CATALOG_V2)
 def mansion_plan(rng: np.random.Generator, area: float) -> Plan | None:
     w, d = _dims(rng, area, (1.2, 1.8))
     c = snap(rng.uniform(1.1, 1.5), 0.1)
