@@ -154,13 +154,18 @@ def scene_labels(scenes: tuple[str, ...]) -> dict[str, str]:
 
 def make_log_episode(scene: str, out: Path, *, noise: str, seed: int, map_resolution: float,
                      max_length_m: float | None) -> list[str]:
-    """Write the episode of a log at `out`; returns the warnings it gave (e.g. a re-timed clock)."""
+    """Write the episode of a log at `out`; returns its ClockWarning messages (a re-timed clock),
+    for the caller to show once per log. Other warnings are passed on."""
     import warnings
 
     from ..recorded.carmen import carmen_episode
+    from ..recorded.carmen_clock import ClockWarning
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         carmen_episode(log_path(scene), out, noise=noise, seed=seed, map_resolution=map_resolution,
                        max_length_m=max_length_m)
-    return [str(w.message) for w in caught]
+    for w in caught:
+        if not issubclass(w.category, ClockWarning):
+            warnings.warn(w.message, stacklevel=2)
+    return [str(w.message) for w in caught if issubclass(w.category, ClockWarning)]

@@ -49,8 +49,8 @@ def _warnings_path(path: Path) -> Path:
 
 def simulate_stage(root: str, spec: BenchSpec, scene: str, seed: int) -> dict[str, Any]:
     """Simulate one episode, or make it from a recorded log (if not stored yet).
-    Returns {ok, path, seconds, cached, warnings, error}; warnings: what making it warned of
-    (stored beside the episode, so that a resumed run shows them too)."""
+    Returns {ok, path, seconds, cached, warnings, error}; warnings: a log's clock warnings (stored
+    beside the episode, so that a resumed run shows them too; the runner shows each once)."""
     from ..scenes import open_scene
     from ..sim import simulate
 
