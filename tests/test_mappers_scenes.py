@@ -1,7 +1,8 @@
 """Every mapper end to end: on a short run through a suite scene and on the real ACES3 log.
 
-Counts are checked against sane ranges (not exact values, which depend on every parameter), and
-the same episode gives the same graph.
+Vertex and edge counts are exact for a seeded episode: every step after the sensor (odometry noise,
+the mappers) is seeded NumPy/SciPy arithmetic, so a change of any count is a change of behaviour.
+The same episode gives the same graph.
 """
 
 from __future__ import annotations
@@ -18,9 +19,18 @@ from topoeval.sim import open_episode
 
 ACES = Path(__file__).resolve().parents[2] / "shared" / "data" / "carmen" / "aces-corrected.log.gz"
 
-# (vertices, edges) ranges on 10 m of apartment-1
-RANGES = {"skeleton": ((6, 80), (5, 120)), "gvd3d": ((40, 600), (40, 4000)),
-          "waypoint": ((20, 250), (20, 800)), "appearance": ((4, 80), (3, 150))}
+# (vertices, edges) per pose source on 10 m of apartment-1 (seed 0, paper noise), with the sensor rays
+# cast by Embree (embreex, a dev dependency wherever it has wheels). Embree intersects in single
+# precision, trimesh's own intersector (used without embreex) in double, which can move hit points
+# across a voxel boundary: there the counts are held to within 25% of these instead.
+COUNTS = {"skeleton": {"gt": (20, 21), "odom": (31, 32)}, "gvd3d": {"gt": (310, 1626), "odom": (299, 1602)},
+          "waypoint": {"gt": (58, 157), "odom": (59, 166)}, "appearance": {"gt": (18, 27), "odom": (18, 27)}}
+
+
+def counts_match(got: tuple[int, int], want: tuple[int, int], exact: bool) -> bool:
+    if exact:
+        return got == want
+    return all(abs(g - w) <= 0.25 * w for g, w in zip(got, want))
 
 
 def same(a, b) -> bool:
@@ -37,13 +47,14 @@ def apartment(tmp_path_factory):
                                  seed=0, max_length_m=10.0))
 
 
-@pytest.mark.parametrize("method", list(RANGES))
+@pytest.mark.parametrize("method", list(COUNTS))
 def test_suite_scene(apartment, method):
     ep = apartment
-    (v0, v1), (e0, e1) = RANGES[method]
+    embree = ep.meta["raycast_backend"] == "embreex"
     for poses in ("gt", "odom"):
         g = run_mapper(ep, method, poses=poses)
-        assert v0 <= g.num_vertices <= v1 and e0 <= g.num_edges <= e1, (poses, g.num_vertices, g.num_edges)
+        assert counts_match((g.num_vertices, g.num_edges), COUNTS[method][poses], embree), (poses, g.num_vertices,
+                                                                                             g.num_edges)
         assert g.has_anchor_times()
         assert g.anchor_times.min() >= ep.timestamps[0] and g.anchor_times.max() <= ep.timestamps[-1]
         est = ep.gt_trajectory() if poses == "gt" else ep.odom_trajectory()
@@ -59,7 +70,7 @@ def test_a_seed_gives_the_same_graph(tmp_path):
 
     a, b = (open_episode(simulate("apartment-1", out=tmp_path / f"{k}.episode", noise="paper", seed=3, max_length_m=4.0))
             for k in "ab")
-    for method in RANGES:
+    for method in COUNTS:
         assert same(run_mapper(a, method), run_mapper(b, method))
 
 
@@ -72,23 +83,24 @@ def aces(tmp_path_factory):
     return open_episode(carmen_episode(ACES, tmp_path_factory.mktemp("aces") / "aces.episode", noise="paper", seed=0))
 
 
-# (vertices, edges) ranges on the 440 scans (323 m) of the ACES3 building
-ACES_RANGES = {"skeleton": ((100, 1500), (100, 1500)), "gvd3d": ((300, 4000), (300, 6000)),
-               "waypoint": ((300, 3000), (300, 4000)), "appearance": ((40, 600), (40, 900))}
+# (vertices, edges) per pose source on the 440 scans (323 m) of the ACES3 building (seed 0, paper noise):
+# recorded laser scans, no ray casting, so the counts are exact everywhere
+ACES_COUNTS = {"skeleton": {"gt": (252, 254), "odom": (526, 519)}, "gvd3d": {"odom": (1807, 2238)},
+               "waypoint": {"gt": (924, 1470), "odom": (1172, 1544)},
+               "appearance": {"gt": (145, 222), "odom": (145, 222)}}
 
 
 def components(graph) -> int:
     return count_components(component_labels(graph)[1], EvalConfig().min_component_size)
 
 
-@pytest.mark.parametrize("method", list(ACES_RANGES))
+@pytest.mark.parametrize("method", list(ACES_COUNTS))
 def test_aces3_real_log(aces, method):
-    (v0, v1), (e0, e1) = ACES_RANGES[method]
     # (the full metrics on this 60 x 60 m map take seconds each: the cheap ones suffice here)
     out = {}
     for poses in ("odom",) if method == "gvd3d" else ("gt", "odom"):
         g = run_mapper(aces, method, poses=poses)
-        assert v0 <= g.num_vertices <= v1 and e0 <= g.num_edges <= e1, (poses, g.num_vertices, g.num_edges)
+        assert (g.num_vertices, g.num_edges) == ACES_COUNTS[method][poses], poses
         assert g.has_anchor_times()
         out[poses] = components(g)
     if method in ("skeleton", "waypoint"):
