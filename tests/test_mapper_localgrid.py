@@ -14,7 +14,7 @@ from topoeval.maps import FREE, OCCUPIED, OccupancyMap
 from topoeval.mappers import MapperError, get_mapper, run_mapper
 from topoeval.mappers.localgrid.grid import LocalGrid, segment_check
 from topoeval.mappers.localgrid.mapper import LocalGridParams
-from topoeval.mappers.localgrid.pose_graph import Constraint, between, compose, inverse, optimize
+from topoeval.mappers.localgrid.pose_graph import Constraint, between, compose, inverse, optimize, transform
 from topoeval.metrics import evaluate
 from topoeval.trajectory import Trajectory
 
@@ -398,3 +398,64 @@ def test_identical_rooms_are_not_linked(rooms_episode, wide):
         assert math.hypot(*(c.z[:2] - true[:2])) < 0.3 and abs(math.remainder(c.z[2] - true[2], math.tau)) < 0.05
     if wide:
         assert mapper.stats["loop_tries"] > 50  # the wide window did put rival rooms in reach
+
+
+def test_fit_cost_truncates_each_point():
+    from topoeval.mappers.localgrid.matching import fit_cost
+
+    field = np.zeros((20, 20), np.float32)
+    field[:, :] = np.arange(20, dtype=np.float32)[None, :] * 0.1  # 0.1 m more per column
+    # metres (x, y) lie at cells x / 0.1 + 10: the centres of columns 0, 1 and 4, and off the grid
+    pts = np.array([[-0.95, 0.05], [-0.85, 0.05], [-0.55, 0.05], [5.0, 0.05]])
+    # bilinear at a cell centre gives that cell: 0.0, 0.1, 0.4 capped at 0.3, off the grid 0.3
+    assert fit_cost(field, pts, np.zeros(3), 0.1, 0.3) == pytest.approx(0.0 + 0.01 + 0.09 + 0.09, abs=1e-6)
+
+
+def _tracker_on(room: np.ndarray, pose: np.ndarray, pred: np.ndarray, sigmas: tuple, **params):
+    """A mapper with one location whose grid is `room` (log-odds), the filter at `pred` with
+    standard deviations `sigmas`, tracking a scan of the room's walls seen from `pose`."""
+    from topoeval.mappers.localgrid.mapper import _Location
+
+    m = get_mapper("localgrid", grid_radius=3.0, **params)
+    g = LocalGrid(120, 0.05)
+    g.logodds[:] = room
+    g.version = 5
+    m.locs, m.poses, m.cur = [_Location(g, 0.0)], np.zeros((1, 3)), 0
+    walls = g.obstacle_points(0.6, 0.1)
+    pts = transform(inverse(pose), walls)
+    pts = pts[np.hypot(pts[:, 0], pts[:, 1]) < 2.5]
+    for f in getattr(m.filter, "models", [m.filter]):
+        f.pose = pred.copy()
+        f.cov[:3, :3] = np.diag(np.square(sigmas))
+    m.filter.pose = pred.copy()
+    m._track(0, pts)
+    return m.rel
+
+
+def test_tracking_searches_as_far_as_the_prediction_is_uncertain():
+    """A room corner seen with the prediction 0.5 rad and 0.4 m off (sparse scans, biased
+    odometry): Gauss-Newton from the prediction alone stays off; the correlative search over the
+    prediction's 3-sigma window finds the pose."""
+    room = np.full((120, 120), -2.0)
+    room[20:100, 20:23] = 3.0      # a wall at x = -2 m
+    room[20:23, 20:100] = 3.0      # and one at y = -2 m
+    room[60:100, 80:83] = 3.0      # a stub at x = +1 m, y from 0 to 2 m
+    truth = np.array([0.0, 0.0, 0.0])
+    pred = np.array([0.3, -0.25, 0.5])
+    found = _tracker_on(room, truth, pred, (0.2, 0.2, 0.2))
+    assert math.hypot(*found[:2]) < 0.05 and abs(found[2]) < 0.02
+    local = _tracker_on(room, truth, pred, (0.2, 0.2, 0.2), track_sigmas=0.0)
+    assert abs(local[2]) > 0.05
+
+
+def test_tracking_leaves_a_corridor_s_length_to_the_odometry():
+    """Two parallel walls: the scan pins the sideways position and the heading, not the position
+    along them; the searched pose keeps the prediction's."""
+    room = np.full((120, 120), -2.0)
+    room[38:41, :] = 3.0           # walls at y = -1 m and y = +1 m
+    room[80:83, :] = 3.0
+    truth = np.array([0.0, 0.0, 0.0])
+    pred = np.array([0.3, 0.15, 0.1])
+    found = _tracker_on(room, truth, pred, (0.15, 0.15, 0.1))
+    assert abs(found[1]) < 0.05 and abs(found[2]) < 0.02
+    assert abs(found[0] - 0.3) < 0.1

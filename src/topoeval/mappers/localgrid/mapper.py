@@ -48,7 +48,7 @@ from .topology import build_graph
 from ..._raster import integrate_rays
 from .grid import LocalGrid, segment_check, thin
 from .loop_closure import best_rotation, descriptor, similarity, verify
-from .matching import distance_field, refine
+from .matching import distance_field, fit_cost, refine, search
 from .pose_graph import (Constraint, between, chain_covariance, chain_lengths, chain_tree, compose, inverse, optimize,
                          transform, wrap)
 from .tracking import ModeFilter, PoseFilter
@@ -82,6 +82,8 @@ class LocalGridParams:
     match_noise_xy: float = param(0.02, "frame-to-frame jitter of a scan match, m")
     match_noise_yaw: float = param(0.005, "frame-to-frame jitter of a scan match, rad")
     track_max_rms: float = param(0.15, "a match whose inlier distances have a larger rms is not used, m")
+    track_sigmas: float = param(3.0, "tracking searches the scan's pose over this many standard deviations of the "
+                                "predicted pose (correlative search, then Gauss-Newton; 0: Gauss-Newton only)")
     track_max_jump: float = param(0.3, "a tracking correction larger than this (m, or 10x it in rad) is not trusted")
     carry_frames: int = param(45, "a new location's grid starts with this many of the latest frames, integrated in its frame")
     carry_scale: float = param(0.5, "and with its predecessor's log-odds times this (resampled: blurs a little)")
@@ -273,10 +275,16 @@ class LocalGridMapper(Mapper):
         if len(pts) < 10 or self.locs[i].grid.version < 2:
             return False
         pred = self.filter.pose
-        pose, rms, cnt = refine(self._field(i), pts, pred, p.resolution, 0.3, 12, _NO_PRIOR)
+        field = self._field(i)
+        pose, rms, cnt = refine(field, pts, pred, p.resolution, 0.3, 12, _NO_PRIOR)
+        window = self._track_window()
+        max_jump = p.track_max_jump
+        if window is not None:
+            pose, rms, cnt = self._track_search(field, pts, pred, window, (pose, rms, cnt))
+            max_jump = max(max_jump, window[0] + 0.1)
         jump = math.hypot(pose[0] - pred[0], pose[1] - pred[1])
         turn = abs(wrap(pose[2] - pred[2]))
-        if cnt < 0.4 * len(pts) or rms >= p.track_max_rms or jump >= p.track_max_jump or turn >= 10 * p.track_max_jump:
+        if cnt < 0.4 * len(pts) or rms >= p.track_max_rms or jump >= max_jump or turn >= 10 * p.track_max_jump:
             return False
         # a loose fit (sparse or noisy returns) is trusted less
         loose = max(1.0, rms / 0.03)
@@ -285,6 +293,49 @@ class LocalGridMapper(Mapper):
             return False
         self.stats["tracked"] += 1
         return True
+
+    def _track_window(self) -> tuple[float, float] | None:
+        """The (xy, yaw) half-window the prediction's uncertainty spans (track_sigmas standard
+        deviations), or None when Gauss-Newton from the prediction alone reaches that far."""
+        p = self.params
+        if p.track_sigmas <= 0:
+            return None
+        cov = self.filter.pose_cov
+        sxy = p.track_sigmas * math.sqrt(max(float(np.linalg.eigvalsh(cov[:2, :2]).max()), 0.0))
+        syaw = p.track_sigmas * math.sqrt(max(float(cov[2, 2]), 0.0))
+        # Gauss-Newton converges within about a cell and a half of the distance field's slope
+        if sxy <= 3 * p.resolution and syaw * p.max_range * 0.5 <= 3 * p.resolution:
+            return None
+        return min(sxy, 1.0), min(syaw, 0.6)
+
+    def _track_search(self, field: np.ndarray, pts: np.ndarray, pred: np.ndarray, window: tuple[float, float],
+                      local: tuple) -> tuple:
+        """Correlative search over the window, Gauss-Newton from its best peaks; of those and of
+        the local fit from the prediction, the most probable pose wins. Its log-probability: each
+        point's squared distance to the nearest obstacle, one cell's size its standard deviation
+        and truncated at three (an outlier costs no more), plus the prediction's Mahalanobis
+        distance, so that the odometry decides what the scan leaves open (along a corridor)."""
+        p = self.params
+        step = 0.05 if window[0] <= 0.5 else 0.1
+        yaw_step = max(step / (0.5 * p.max_range), 0.005)
+        peaks = search(field, pts, pred, res=p.resolution, xy_window=window[0], yaw_window=window[1], xy_step=step,
+                       yaw_step=yaw_step, sigma=max(0.1, step), peaks=3, separation=0.3,
+                       yaw_separation=math.radians(5))
+        info = np.linalg.inv(self.filter.pose_cov + np.diag([1e-8, 1e-8, 1e-10]))
+        sigma = p.resolution
+
+        def cost(pose: np.ndarray) -> float:
+            d = pose - pred
+            d[2] = wrap(d[2])
+            return fit_cost(field, pts, pose, p.resolution, 3 * sigma) / sigma ** 2 + float(d @ info @ d)
+
+        best, best_cost = local, cost(local[0])
+        for start, _ in peaks:
+            cand = refine(field, pts, start, p.resolution, 0.3, 12, _NO_PRIOR)
+            c = cost(cand[0])
+            if c < best_cost:
+                best, best_cost = cand, c
+        return best
 
     def _integrate(self, i: int, rel: np.ndarray, ends: np.ndarray, is_hit: np.ndarray, is_ray: np.ndarray) -> None:
         p = self.params

@@ -97,6 +97,23 @@ def refine(field, pts, pose, res, max_dist, iterations, prior_w):  # pragma: no 
 
 
 @numba.njit(cache=True, nogil=True)
+def fit_cost(field, pts, pose, res, cap):  # pragma: no cover - compiled
+    """Sum over `pts` moved by `pose` of min(d, cap)^2, d the (bilinear) distance to the nearest
+    obstacle, m^2; points off the grid count cap^2."""
+    n = field.shape[0]
+    half = n / 2.0
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    tot = 0.0
+    for k in range(pts.shape[0]):
+        px = pose[0] + c * pts[k, 0] - s * pts[k, 1]
+        py = pose[1] + s * pts[k, 0] + c * pts[k, 1]
+        val, _, _ = _bilinear(field, px / res + half, py / res + half)
+        d = cap if val < 0 else min(val, cap)
+        tot += d * d
+    return tot
+
+
+@numba.njit(cache=True, nogil=True)
 def _score_window(like, pts, cx, cy, yaws, nx, step, res):  # pragma: no cover - compiled
     """(len(yaws), 2 nx + 1, 2 nx + 1) summed likelihood of `pts` at every pose of the window."""
     n = like.shape[0]
