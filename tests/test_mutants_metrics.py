@@ -4,6 +4,7 @@ that each catches a mutation of the metric code that the broader suites let thro
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -115,3 +116,79 @@ if given is not None:
         rows, cols = np.mgrid[0:8, 0:8]
         expected = (rows - i) ** 2 + (cols - j) ** 2 <= int(radius) ** 2  # integer arithmetic: no rounding
         assert np.array_equal(got, expected)
+
+
+# --- SE(2) reconstruction with turned poses ----------------------------------------------------------
+S60, C60 = math.sin(math.pi / 3), math.cos(math.pi / 3)
+# yaw 60 degrees after a roll of 60 degrees about x: (qx, qy, qz, qw) = (c30 s30, s30 s30, s30 c30, c30 c30);
+# every term of the yaw formula differs from the others, and the yaw read from it is 60 degrees
+C30, S30 = math.cos(math.pi / 6), math.sin(math.pi / 6)
+TILTED_YAW60 = [C30 * S30, S30 * S30, S30 * C30, C30 * C30]
+# the robot at (2, 1), turned 60 degrees; (2 + sin 60, 1 - cos 60) is 1 m to its right (robot -y)
+SE2_EXPECTED = [2 + S60, 1 - C60, 0.7]
+
+
+def _gt(quat, t=(0.0, 1.0)):
+    return Trajectory(np.array(t), np.array([[0.0, 0.0, 0.0], [2.0, 1.0, 0.0]]), np.array([[0, 0, 0, 1.0], quat]))
+
+
+def test_se2_reconstruction_turns_by_both_yaws():
+    # the method believed it stood at (1, 0) turned 90 degrees: the vertex (2, 0) is 1 m to its right
+    est = Trajectory(np.array([0.0, 1.0]), np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]),
+                     np.array([[0, 0, 0, 1.0], [0, 0, H, H]]))
+    g = TopoGraph.from_lists([{"id": "a", "position": [2.0, 0.0, 0.7], "t": 1.0}])
+    pos, mode = reconstruct_positions(g, _gt([0, 0, 0.5, C30]), est)
+    assert mode == "se2"
+    np.testing.assert_allclose(pos, [SE2_EXPECTED], atol=1e-12)
+    # SE(2) asked for on a tilted trajectory: only the yaw of the tilted pose is used
+    pos, mode = reconstruct_positions(g, _gt(TILTED_YAW60), est, mode="se2")
+    assert mode == "se2"
+    np.testing.assert_allclose(pos, [SE2_EXPECTED], atol=1e-12)
+    # an anchor time 0.3 s after the trajectory ends takes its last pose when the tolerance allows it
+    late = TopoGraph.from_lists([{"id": "a", "position": [2.0, 0.0, 0.7], "t": 1.3}])
+    pos, _ = reconstruct_positions(late, _gt([0, 0, 0.5, C30]), est, time_tolerance=0.5)
+    np.testing.assert_allclose(pos, [SE2_EXPECTED], atol=1e-12)
+
+
+def test_se2_reconstruction_with_three_number_anchor_poses():
+    # [x, y, yaw] = (1, 0, 90 degrees): the same belief as the estimated trajectory above
+    g = TopoGraph.from_lists([{"id": "a", "position": [2.0, 0.0, 0.7], "t": 1.0,
+                               "attributes": {"anchor_pose": [1.0, 0.0, math.pi / 2]}}])
+    pos, mode = reconstruct_positions(g, _gt([0, 0, 0.5, C30]), None)
+    assert mode == "se2+anchor_poses"
+    np.testing.assert_allclose(pos, [SE2_EXPECTED], atol=1e-12)
+
+
+@pytest.mark.parametrize("meta, name", [({"source": "g.json"}, "g.json"), (None, "graph")])
+def test_a_malformed_anchor_pose_names_the_graph(meta, name):
+    from topoeval.errors import InputError
+    from topoeval.metrics.reconstruct import anchor_poses
+
+    g = TopoGraph.from_lists([{"id": "a", "position": [0.0, 0.0], "t": 1.0, "attributes": {"anchor_pose": [1, 2]}}],
+                             meta=meta)
+    with pytest.raises(InputError, match="^" + re.escape(f"{name}: vertex 'a': anchor_pose must be [x, y, yaw] or "
+                                                         "[x, y, z, qx, qy, qz, qw]") + "$"):
+        anchor_poses(g)
+
+
+def test_se3_reconstruction_with_three_number_anchor_poses_on_a_tilted_trajectory():
+    # the belief [x, y, yaw] = (1, 0, 90 degrees) sits at z = 0; the true pose is tilted, so SE(3) is used
+    g = TopoGraph.from_lists([{"id": "a", "position": [2.0, 0.0, 0.7], "t": 1.0,
+                               "attributes": {"anchor_pose": [1.0, 0.0, math.pi / 2]}}])
+    pos, mode = reconstruct_positions(g, _gt(TILTED_YAW60), None)
+    assert mode == "se3+anchor_poses"
+    # in the believed robot frame the vertex is (0, -1, 0.7); then roll 60 degrees about x, yaw 60 about z
+    rx = np.array([[1, 0, 0], [0, C60, -S60], [0, S60, C60]])
+    rz = np.array([[C60, -S60, 0], [S60, C60, 0], [0, 0, 1]])
+    np.testing.assert_allclose(pos, [rz @ rx @ [0.0, -1.0, 0.7] + [2.0, 1.0, 0.0]], atol=1e-12)
+
+
+@pytest.mark.parametrize("meta, name", [({"source": "g.json"}, "g.json"), (None, "graph")])
+def test_a_non_finite_anchor_pose_names_the_graph(meta, name):
+    from topoeval.errors import InputError
+    from topoeval.metrics.reconstruct import anchor_poses
+
+    g = TopoGraph.from_lists([{"id": "a", "position": [0.0, 0.0], "t": 1.0,
+                               "attributes": {"anchor_pose": [1.0, math.nan, 0.0]}}], meta=meta)
+    with pytest.raises(InputError, match="^" + re.escape(f"{name}: an anchor_pose has NaN or infinite values") + "$"):
+        anchor_poses(g)
