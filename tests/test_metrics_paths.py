@@ -33,14 +33,14 @@ def noisy_grid(h, w, seed, speckle=0.04):
 
 
 def scan_edges(world):
-    corners, _, _, (indptr, indices, _) = world.visibility_graph()
-    rows = np.repeat(np.arange(len(corners)), np.diff(indptr))
-    return {(int(a), int(b)) for a, b in zip(rows, indices) if a < b}
+    vg = world.visibility_graph()
+    rows = np.repeat(np.arange(len(vg.corners)), np.diff(vg.indptr))
+    return {(int(a), int(b)) for a, b in zip(rows, vg.indices) if a < b}
 
 
 def all_pair_edges(world):
     corners, quad = v.convex_corners(world.blocked)
-    bits = v.corner_visibility_all_pairs(world.blocked, world.clear, corners, v.live_sides(world.blocked, corners, quad))
+    bits = v.corner_visibility_all_pairs(world.blocked, world.clear, corners, v.bend_octants(world.blocked, corners, quad)[0])
     vis = np.unpackbits(bits, axis=1, count=len(corners), bitorder="little").astype(bool)
     return {(int(a), int(b)) for a, b in zip(*np.nonzero(vis))}
 
@@ -58,7 +58,8 @@ def test_scanned_visibility_graph_equals_all_pairs(seed):
 def test_scan_lists_every_visible_corner(seed):
     g = noisy_grid(24, 28, seed, speckle=0.08)
     world = GridWorld(OccupancyMap(g, 1.0))
-    corners, quad, idx, _ = world.visibility_graph()
+    vg = world.visibility_graph()
+    corners, idx = vg.corners, vg.idx
     stamp = np.zeros(len(corners), np.int64)
     rng = np.random.default_rng(seed)
     free = np.argwhere(g == 0)
@@ -137,7 +138,7 @@ def test_segments_and_tiles_with_absurd_ends():
     assert ptr[-1] == len(idx) and set(idx.tolist()) <= {0, 1, 2, 3}
     stamp = np.zeros(1, np.int64)
     world = GridWorld(OccupancyMap(g, 1.0))
-    _, _, index, _ = world.visibility_graph()
+    index = world.visibility_graph().idx
     assert len(v.scan_candidates(index, 1e308, 1.0, -1, stamp, 1)[0]) == 0
 
 
@@ -146,9 +147,11 @@ def test_a_corner_walled_in_on_one_side_keeps_edges_on_the_other_only():
     g = np.zeros((3, 3), np.uint8)
     g[0, 0] = g[2, 0] = 1  # corner (1, 1) wraps cell (0, 0); beyond its free cell (1, 0): a wall and the border
     corners, quad = v.convex_corners(g)
-    live = v.live_sides(g, corners, quad)
+    narrow, wide = v.bend_octants(g, corners, quad)
     i = next(i for i, c in enumerate(corners) if tuple(c) == (1.0, 1.0))
-    assert quad[i] == 0 and live[i] == 1 << 1  # south-east only
+    # only the shallow south-east octant leads on (into cell (2, 0)), and a bend between two points
+    # outside the corner's cells would need the blocked west side with it: no graph edge at all
+    assert quad[i] == 0 and wide[i] == 1 and narrow[i] == 0
     # a path from inside that walled-in cell still bends there
     world = GridWorld(OccupancyMap(g, 1.0))
     d = world.shortest_path_lengths(np.array([[0.5, 1.5]]), np.array([[1.5, 0.5]]))[0]
@@ -165,11 +168,10 @@ def test_landmark_bounds_change_no_length(seed):
     rng = np.random.default_rng(seed)
     pick = cells[rng.choice(len(cells), (60, 2))]
     starts, goals = pick[:, 0, ::-1] + 0.5, pick[:, 1, ::-1] + 0.5
-    corners, quad, idx, (indptr, indices, weights) = world.visibility_graph(region)
-    lm = v.landmarks(indptr, indices, weights, 16)
+    vg = world.visibility_graph(region)
+    lm = v.landmarks(*vg.csr, 16)
     assert np.isfinite(lm).any(axis=0).all()
-    args = (world.blocked, world.clear, idx, corners, quad, indptr, indices, weights)
-    plain = v.pair_shortest_paths(*args, np.zeros((len(corners), 0)), starts, goals)
-    bounded = v.pair_shortest_paths(*args, lm, starts, goals)
+    plain = vg.shortest_paths(np.zeros((len(vg.corners), 0)), starts, goals)
+    bounded = vg.shortest_paths(lm, starts, goals)
     assert np.allclose(plain, bounded, rtol=0, atol=1e-9)
     assert np.array_equal(np.isinf(plain), np.isinf(bounded))

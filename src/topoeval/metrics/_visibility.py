@@ -13,7 +13,9 @@ visible point (it removes only open shadow cones, shrunk by a tolerance), so it 
 of the visible corners; each candidate is then confirmed with the exact segment test of `_kernels`.
 The graph is therefore the same as the all-pairs one, at a cost proportional to what each corner
 can see. Each corner scans only the directions towards later corners (the graph is symmetric), and
-only its live sides (`live_sides`: a side walled in just beyond the corner's free cell has no edge).
+only the octants in which a shortest path can bend there (`bend_octants`: a cell beyond the corner's
+free cell that is blocked rules out the directions that would cross into it, and with them those
+that a taut bend would pair only with them; a corner on a straight staircase keeps none).
 
 The pair searches are A* with, besides the straight line, landmark lower bounds (`landmarks`,
 the ALT technique): graph distances from a few corners spread over the map bound the remaining
@@ -60,18 +62,24 @@ def convex_corners(blocked: np.ndarray, region: np.ndarray | None = None) -> tup
     return np.column_stack([i, j]).astype(np.float64), quad
 
 
-def live_sides(blocked: np.ndarray, corners: np.ndarray, quad: np.ndarray) -> np.ndarray:
-    """(C,) uint8: the quadrants of directions (bit q for quadrant code q, as `quad`) in which a
-    shortest path bending at the corner may leave it for another corner.
+# Directions are grouped in eight closed octants, bit 2*o + h: o the scan cone (0 east, 1 west,
+# 2 north, 3 south; `_scan_cone`), h = 1 for the half where the across coordinate is >= 0.
+def bend_octants(blocked: np.ndarray, corners: np.ndarray, quad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(narrow, wide): (C,) uint8 octant masks of the directions in which a shortest path bending
+    at the corner may leave it.
 
-    A path bending at a corner wraps its blocked cell B: it has one segment in the closed quadrant
-    of each free cell F beside B (the directions tangent at the corner), and neither runs along
-    the corner's axis line away from B (that is a straight pass, or not taut). Such a segment
-    crosses F's far sides or F's far corner, so when both cells beyond F (across F's two sides away
-    from the corner) are blocked, it enters a blocked cell or a diagonal pinch, or runs between B
-    and a blocked cell, unless it ends inside F: only a start or goal can lie on that side, and the
-    visibility graph needs no edge there. A corner keeps its edges in its live quadrants only; with
-    none it is still a bend between a start and a goal in its two cells F.
+    A path bending at a corner wraps its blocked cell B: one segment leaves in the closed quadrant
+    of each free cell F beside B. Each such quadrant is two octants, "near" (along B's side) and
+    "far", and a segment that leaves F (or ends on another lattice point) in an octant's open
+    interior crosses one side of F into the cell beyond, its exit cell; along B's side it meets a
+    diagonal pinch when that cell is blocked, and through F's far corner it can pass only when the
+    two exit cells of F are not both blocked (so the shared diagonal belongs to a kept octant).
+    `wide` keeps the octants whose exit cell is free: enough when the path's other segment ends
+    inside the F on the other side (a start or goal there). A strict bend also turns by less than
+    180 degrees round B, so a far octant needs the near octant on the other side open, and a near
+    octant needs either octant on the other side open: `narrow` keeps those, enough for a bend
+    between corners and points off the corner's two cells F (`pair_shortest_paths` adds the rest).
+    Straight passes through a corner need no vertex there: the straight segment is free.
     """
     h, w = blocked.shape
     pad = np.ones((h + 4, w + 4), dtype=bool)
@@ -81,16 +89,25 @@ def live_sides(blocked: np.ndarray, corners: np.ndarray, quad: np.ndarray) -> np
     sx = np.where((quad == 0) | (quad == 2), -1, 1)  # B lies towards (sx, sy) from the corner
     sy = np.where(quad <= 1, -1, 1)
 
-    def cell(dx, dy):  # the cell whose centre is at corner + (dx, dy) / 2, for odd dx, dy
-        return pad[y + (dy - 1) // 2 + 2, x + (dx - 1) // 2 + 2]
+    def free(dx, dy):  # is the cell whose centre is at corner + (dx, dy) / 2 free (odd dx, dy)?
+        return ~pad[y + (dy - 1) // 2 + 2, x + (dx - 1) // 2 + 2]
 
-    def bit(dx, dy):  # the quadrant code of direction signs (dx, dy), as a bit
-        return (1 << ((dx > 0).astype(np.int64) + 2 * (dy > 0).astype(np.int64))).astype(np.uint8)
+    def bit(o_pos, o_neg, toward, across):  # the octant of cone `toward` (+1: o_pos), half `across`
+        o = np.where(toward > 0, o_pos, o_neg)
+        return (1 << (2 * o + (across > 0))).astype(np.uint8)
 
-    # the free cell beside B across x = corner (towards (-sx, sy)) and the one across y (sx, -sy)
-    live_x = ~(cell(-3 * sx, sy) & cell(-sx, 3 * sy))
-    live_y = ~(cell(sx, -3 * sy) & cell(3 * sx, -sy))
-    return (np.where(live_x, bit(-sx, sy), 0) | np.where(live_y, bit(sx, -sy), 0)).astype(np.uint8)
+    # F2 across B's x-side (towards (sx, -sy)): near octant exits into w2, far into n2; F1 across
+    # B's y-side (towards (-sx, sy)): near exits into s1, far into e1
+    w2, n2 = free(3 * sx, -sy), free(sx, -3 * sy)
+    s1, e1 = free(-sx, 3 * sy), free(-3 * sx, sy)
+    a_near, a_far = bit(0, 1, sx, -sy), bit(2, 3, -sy, sx)
+    b_near, b_far = bit(2, 3, sy, -sx), bit(0, 1, -sx, sy)
+    zero = np.uint8(0)
+    wide = (np.where(w2, a_near, zero) | np.where(n2, a_far, zero) | np.where(s1, b_near, zero)
+            | np.where(e1, b_far, zero))
+    narrow = (np.where(w2 & (s1 | e1), a_near, zero) | np.where(n2 & s1, a_far, zero)
+              | np.where(s1 & (w2 | n2), b_near, zero) | np.where(e1 & w2, b_far, zero))
+    return narrow.astype(np.uint8), wide.astype(np.uint8)
 
 
 def _runs(blocked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -141,15 +158,19 @@ def _tangent(quad, dx, dy):
 
 
 @njit(cache=True, inline="always")
-def _in_live(live, dx, dy):
-    """Does direction (dx, dy) lie in one of the closed quadrants of bitmask `live`?"""
-    if live & 1 and dx <= 0.0 and dy <= 0.0:
-        return True
-    if live & 2 and dx >= 0.0 and dy <= 0.0:
-        return True
-    if live & 4 and dx <= 0.0 and dy >= 0.0:
-        return True
-    return (live & 8) != 0 and dx >= 0.0 and dy >= 0.0
+def _in_oct(octs, dx, dy):
+    """Does direction (dx, dy) lie in one of the closed octants of bitmask `octs`?"""
+    ax = abs(dx)
+    ay = abs(dy)
+    if ay <= ax:
+        b = 0 if dx >= 0.0 else 2
+        if octs & (1 << b) and dy <= 0.0 or octs & (2 << b) and dy >= 0.0:
+            return True
+    if ax <= ay:
+        b = 4 if dy >= 0.0 else 6
+        if octs & (1 << b) and dx <= 0.0 or octs & (2 << b) and dx >= 0.0:
+            return True
+    return False
 
 
 # --- the shadow-casting scan ------------------------------------------------------------------
@@ -342,12 +363,12 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
 
 
 @njit(cache=True)
-def scan_candidates(idx, px, py, quads, stamp, tag, upper=False):
+def scan_candidates(idx, px, py, octs, stamp, tag, upper=False):
     """Corners possibly visible from point (px, py): a superset of those joined to it by a free
-    segment, in the directions of the closed quadrants of bitmask `quads` (bit q for quadrant code
-    q: 0 SW, 1 SE, 2 NW, 3 NE; -1 for all). With `upper`, only directions (dx, dy) with dy > 0, or
-    dy = 0 and dx > 0 (the corners after p in `convex_corners`' row-major order, and some others).
-    `stamp` (C,) int64 marks corners already listed in scan `tag`; `idx` is `scan_index`."""
+    segment, in the directions of the closed octants of bitmask `octs` (`bend_octants`; -1 for
+    all). With `upper`, only directions (dx, dy) with dy > 0, or dy = 0 and dx > 0 (the corners
+    after p in `convex_corners`' row-major order, and some others). `stamp` (C,) int64 marks
+    corners already listed in scan `tag`; `idx` is `scan_index`."""
     out = np.empty(64, np.int64)
     sure = np.empty(64, np.bool_)
     n = 0
@@ -364,11 +385,9 @@ def scan_candidates(idx, px, py, quads, stamp, tag, upper=False):
             pa, pb = py, px
         else:
             pa, pb = -py, px
-        # the cone's half with slope <= 0 and the one with slope >= 0, as quadrant codes
-        ql = (1, 0, 2, 0)[o]
-        qh = (3, 2, 3, 1)[o]
-        want_l = (quads >> ql) & 1
-        want_h = (quads >> qh) & 1
+        # the cone's half with slope <= 0 and the one with slope >= 0
+        want_l = (octs >> (2 * o)) & 1
+        want_h = (octs >> (2 * o + 1)) & 1
         if not want_l and not want_h:
             continue
         lo = -1.0 - _SLOPE_EPS if want_l else 0.0
@@ -395,8 +414,8 @@ def _visible(blocked, clear, ax, ay, bx, by, sure):
 @njit(cache=True, parallel=True)
 def corner_visibility_all_pairs(blocked, clear, corners, live):
     """Bit-packed upper-triangular visibility among corners, for pairs whose segment lies in a live
-    quadrant at both ends (`live_sides`), by testing every pair: O(C^2), kept as the check of
-    `corner_neighbours`."""
+    octant at both ends (`live`: octant masks, e.g. `bend_octants`' narrow), by testing every
+    pair: O(C^2), kept as the check of `corner_neighbours`."""
     n = corners.shape[0]
     nbytes = (n + 7) // 8
     bits = np.zeros((n, nbytes), dtype=np.uint8)
@@ -407,7 +426,7 @@ def corner_visibility_all_pairs(blocked, clear, corners, live):
         for b in range(a + 1, n):
             dx = corners[b, 0] - ax
             dy = corners[b, 1] - ay
-            if not _in_live(la, dx, dy) or not _in_live(live[b], -dx, -dy):
+            if not _in_oct(la, dx, dy) or not _in_oct(live[b], -dx, -dy):
                 continue
             if not segment_blocked_fast(blocked, clear, ax, ay, corners[b, 0], corners[b, 1]):
                 bits[a, b >> 3] |= np.uint8(1 << (b & 7))
@@ -416,20 +435,20 @@ def corner_visibility_all_pairs(blocked, clear, corners, live):
 
 @njit(cache=True)
 def _is_neighbour(blocked, clear, corners, live, a, b, sure):
-    """Is candidate corner b > a a visibility-graph neighbour of a: each lies on the other's live
-    side, and the segment between them is free (`sure`: the scan kept a margin all the way)."""
+    """Is candidate corner b > a a visibility-graph neighbour of a: each lies in a live octant of
+    the other, and the segment between them is free (`sure`: the scan kept a margin all the way)."""
     if b <= a:
         return False
     dx = corners[b, 0] - corners[a, 0]
     dy = corners[b, 1] - corners[a, 1]
-    if not _in_live(live[a], dx, dy) or not _in_live(live[b], -dx, -dy):
+    if not _in_oct(live[a], dx, dy) or not _in_oct(live[b], -dx, -dy):
         return False
     return _visible(blocked, clear, corners[a, 0], corners[a, 1], corners[b, 0], corners[b, 1], sure)
 
 
 @njit(cache=True, parallel=True)
 def corner_neighbours(blocked, clear, idx, corners, live, cap):
-    """For each corner a, the corners b > a it sees with a segment in a live quadrant at both ends.
+    """For each corner a, the corners b > a it sees with a segment in a live octant at both ends.
 
     Returns (nb, count): nb (C, cap) int32 holds the first `cap` of them, count (C,) the number of
     them; rows with count > cap are to be redone by `corner_neighbours_of` with more room.
@@ -455,21 +474,25 @@ def corner_neighbours(blocked, clear, idx, corners, live, cap):
     return nb, count
 
 
-@njit(cache=True)
-def corner_neighbours_of(blocked, clear, idx, corners, live, a, m):
-    """The `m` neighbours of corner a that `corner_neighbours` counted (same rule, full list)."""
-    stamp = np.zeros(corners.shape[0], np.int64)
-    ax = corners[a, 0]
-    ay = corners[a, 1]
-    cands, sure = scan_candidates(idx, ax, ay, live[a], stamp, 1, True)
-    out = np.empty(m, np.int32)
-    k = 0
-    for j in range(cands.shape[0]):
-        b = cands[j]
-        if _is_neighbour(blocked, clear, corners, live, a, b, sure[j]):
-            out[k] = b
-            k += 1
-    return out[:k]
+@njit(cache=True, parallel=True)
+def corner_neighbours_of(blocked, clear, idx, corners, live, rows, offsets):
+    """The neighbours that `corner_neighbours` counted for corners `rows` (same rule, full lists):
+    those of rows[k] at out[offsets[k]:offsets[k + 1]]."""
+    n = corners.shape[0]
+    out = np.empty(offsets[-1], np.int32)
+    chunks = min(rows.shape[0], 64)
+    for t in prange(chunks):
+        stamp = np.zeros(n, np.int64)
+        for r in range(t, rows.shape[0], chunks):
+            a = rows[r]
+            cands, sure = scan_candidates(idx, corners[a, 0], corners[a, 1], live[a], stamp, a + 1, True)
+            k = offsets[r]
+            for j in range(cands.shape[0]):
+                b = cands[j]
+                if k < offsets[r + 1] and _is_neighbour(blocked, clear, corners, live, a, b, sure[j]):
+                    out[k] = b
+                    k += 1
+    return out
 
 
 @njit(cache=True)
@@ -538,8 +561,58 @@ def _bound(lm, dg, hc, c, gx, gy, cx, cy):
     return h
 
 
+@njit(cache=True)
+def _specials(lattice, corners, quad, narrow, wide, px, py):
+    """Corners whose two free cells beside the blocked one (closed) hold point p and that keep
+    fewer octants in `narrow` than in `wide`: there a path from p may bend off the graph's edges."""
+    out = np.empty(9, np.int64)
+    n = 0
+    if not (0.0 <= px <= lattice.shape[1] - 1 and 0.0 <= py <= lattice.shape[0] - 1):
+        return out[:0]
+    for j in range(int(math.ceil(py - 1.0)), int(math.floor(py + 1.0)) + 1):
+        for i in range(int(math.ceil(px - 1.0)), int(math.floor(px + 1.0)) + 1):
+            if not (0 <= j < lattice.shape[0] and 0 <= i < lattice.shape[1]):
+                continue
+            c = lattice[j, i]
+            if c < 0 or (wide[c] & ~narrow[c]) == 0:
+                continue
+            sx = -1.0 if quad[c] == 0 or quad[c] == 2 else 1.0
+            sy = -1.0 if quad[c] <= 1 else 1.0
+            # F2 spans towards (sx, -sy) from the corner, F1 towards (-sx, sy)
+            in2 = (px - i) * sx >= 0.0 and (py - j) * sy <= 0.0
+            in1 = (px - i) * sx <= 0.0 and (py - j) * sy >= 0.0
+            if in1 or in2:
+                out[n] = c
+                n += 1
+    return out[:n]
+
+
+@njit(cache=True)
+def _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, ex, ey, stamp, tag):
+    """The corners c that a path from point e, bending at corner x (e in x's cells F), reaches
+    along segments the graph leaves out: in x's wide but not narrow octants, c's wide ones, free
+    and taut at x. Returns (ids, |x - c|)."""
+    cx, cy = corners[x, 0], corners[x, 1]
+    cands, sure = scan_candidates(idx, cx, cy, wide[x] & ~narrow[x], stamp, tag)
+    ids = np.empty(cands.shape[0], np.int64)
+    lens = np.empty(cands.shape[0])
+    k = 0
+    for j in range(cands.shape[0]):
+        c = cands[j]
+        dx = corners[c, 0] - cx
+        dy = corners[c, 1] - cy
+        if c == x or not _in_oct(wide[c], -dx, -dy) or not _taut(quad[x], cx - ex, cy - ey, dx, dy):
+            continue
+        if _visible(blocked, clear, cx, cy, corners[c, 0], corners[c, 1], sure[j]):
+            ids[k] = c
+            lens[k] = math.sqrt(dx * dx + dy * dy)
+            k += 1
+    return ids[:k], lens[:k]
+
+
 @njit(cache=True, parallel=True)
-def pair_shortest_paths(blocked, clear, idx, corners, quad, indptr, indices, weights, lm, starts, goals):
+def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, lm,
+                        starts, goals):
     """Exact any-angle shortest path length for each (start, goal) pair (cell units; inf if none).
 
     A* on the visibility graph (CSR: indptr, indices, weights) of the convex corners, going on
@@ -548,12 +621,17 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, indptr, indices, wei
     is below the best path found; whether a corner sees the goal is tested when the corner is
     settled, and only for corners the goal's scan lists.
 
+    The graph holds the edges in `narrow` octants at both ends (`bend_octants`); a bend at a corner
+    x next to the start or goal (`_specials`) may also use x's `wide` octants: the start is joined
+    to what x sees there through x (s-x-c, as one more start segment), and a corner c that a goal
+    corner x sees there may finish through x (c-x-g), as the goal's own corners do.
+
     h is the larger of the straight line to the goal and the landmark bounds D(L, g) - d(L, c),
     where lm (C, K) holds the graph distances d(L, .) from K landmarks and D(L, g) is the least
-    d(L, c) + |c - g| over the corners c the goal's scan lists that are tangent towards it (a
-    superset of the corners the search may finish through). Both bounds are consistent along
-    graph edges, so the first time a corner is settled its distance is final, and the search is
-    exact.
+    d(L, c) + (length from c to g) over the ways the search may finish: the corners the goal's
+    scan lists that are tangent towards it, and the c-x-g ways. Both bounds are consistent along
+    graph edges and these last steps, so the first time a corner is settled its distance is final,
+    and the search is exact.
     """
     n = corners.shape[0]
     m = starts.shape[0]
@@ -583,14 +661,55 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, indptr, indices, wei
                 for k in range(nl):
                     if lm[c, k] + r < dg[k]:
                         dg[k] = lm[c, k] + r
+        # the ways off the graph next to the start and the goal
+        sp_s = _specials(lattice, corners, quad, narrow, wide, sx, sy)
+        sp_g = _specials(lattice, corners, quad, narrow, wide, gx, gy)
+        via_s = np.empty(0, np.int64)  # start joins: corner, through x, length
+        via_sx = np.empty(0, np.int64)
+        via_sd = np.empty(0)
+        gnext = np.empty(0, np.int64)  # goal ways c-x-g, sorted by c
+        gvia = np.empty(0, np.int64)
+        glen = np.empty(0)
+        gfirst = np.full(n if sp_g.shape[0] else 0, -1, np.int64)
+        if sp_s.shape[0] or sp_g.shape[0]:
+            stamp2 = np.zeros(n, np.int64)
+            for j in range(sp_s.shape[0]):
+                x = sp_s[j]
+                if segment_blocked_fast(blocked, clear, sx, sy, corners[x, 0], corners[x, 1]):
+                    continue
+                ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, sx, sy, stamp2, j + 1)
+                d0 = math.sqrt((sx - corners[x, 0]) ** 2 + (sy - corners[x, 1]) ** 2)
+                via_s = np.concatenate((via_s, ids))
+                via_sx = np.concatenate((via_sx, np.full(ids.shape[0], x, np.int64)))
+                via_sd = np.concatenate((via_sd, d0 + lens))
+            for j in range(sp_g.shape[0]):
+                x = sp_g[j]
+                if segment_blocked_fast(blocked, clear, gx, gy, corners[x, 0], corners[x, 1]):
+                    continue
+                ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, gx, gy, stamp2,
+                                       sp_s.shape[0] + j + 1)
+                d0 = math.sqrt((gx - corners[x, 0]) ** 2 + (gy - corners[x, 1]) ** 2)
+                gnext = np.concatenate((gnext, ids))
+                gvia = np.concatenate((gvia, np.full(ids.shape[0], x, np.int64)))
+                glen = np.concatenate((glen, d0 + lens))
+            order = np.argsort(gnext)
+            gnext, gvia, glen = gnext[order], gvia[order], glen[order]
+            for j in range(gnext.shape[0] - 1, -1, -1):
+                gfirst[gnext[j]] = j
+                for k in range(nl):
+                    if lm[gnext[j], k] + glen[j] < dg[k]:
+                        dg[k] = lm[gnext[j], k] + glen[j]
         hc = np.full(n, -1.0)
-        ns = cand_s.shape[0]
+        nd_ = cand_s.shape[0]
+        ns = nd_ + via_s.shape[0]
+        js = np.concatenate((cand_s, via_s))
+        jp = np.concatenate((np.full(nd_, -1, np.int64), via_sx))
         ds = np.empty(ns)
         fs = np.empty(ns)
         for j in range(ns):
-            c = cand_s[j]
+            c = js[j]
             cx, cy = corners[c, 0], corners[c, 1]
-            ds[j] = math.sqrt((sx - cx) ** 2 + (sy - cy) ** 2)
+            ds[j] = math.sqrt((sx - cx) ** 2 + (sy - cy) ** 2) if j < nd_ else via_sd[j - nd_]
             fs[j] = ds[j] + _bound(lm, dg, hc, c, gx, gy, cx, cy)
         order = np.argsort(fs)
         nxt = 0  # next start candidate in `order`
@@ -607,16 +726,17 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, indptr, indices, wei
             # join the start to candidates that could come before the heap's top
             while nxt < ns:
                 j = order[nxt]
-                c = cand_s[j]
+                c = js[j]
                 f = fs[j]
                 if f > top or f >= best:
                     break
                 nxt += 1
-                if f == np.inf or not _tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]):
+                if f == np.inf or ds[j] >= dist[c]:
                     continue
-                if ds[j] < dist[c] and _visible(blocked, clear, sx, sy, corners[c, 0], corners[c, 1], sure_s[j]):
+                if j >= nd_ or (_tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]) and
+                                _visible(blocked, clear, sx, sy, corners[c, 0], corners[c, 1], sure_s[j])):
                     dist[c] = ds[j]
-                    pred[c] = -1
+                    pred[c] = jp[j]
                     size = _heap_push(hk, hv, size, f, c)
                     top = hk[0]
             if size == 0:
@@ -638,6 +758,13 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, indptr, indices, wei
                 if dc + hg < best and _tangent(qc, gx - cx, gy - cy) and _taut(qc, ix, iy, gx - cx, gy - cy):
                     if _visible(blocked, clear, gx, gy, cx, cy, stamp[c] == 3):
                         best = dc + hg
+            if gfirst.shape[0] and gfirst[c] >= 0:
+                j = gfirst[c]
+                while j < gnext.shape[0] and gnext[j] == c:
+                    x = gvia[j]
+                    if dc + glen[j] < best and _taut(qc, ix, iy, corners[x, 0] - cx, corners[x, 1] - cy):
+                        best = dc + glen[j]
+                    j += 1
             for e in range(indptr[c], indptr[c + 1]):
                 nb = indices[e]
                 if done[nb]:
@@ -653,3 +780,51 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, indptr, indices, wei
                             size = _heap_push(hk, hv, size, nd + h, nb)
         out[i] = best
     return out
+
+
+# --- the whole graph ------------------------------------------------------------------------------
+class VisibilityGraph:
+    """Convex corners (C, 2) in cells, their quadrants, octant masks, a lattice index (H+1, W+1;
+    -1 where no corner), what their scans read, and the graph among them (CSR)."""
+
+    def __init__(self, blocked: np.ndarray, clear: np.ndarray, region: np.ndarray | None = None):
+        from scipy import sparse
+
+        self.blocked, self.clear = blocked, clear
+        corners, quad = convex_corners(blocked, region)
+        narrow, wide = bend_octants(blocked, corners, quad)
+        self.corners, self.quad, self.narrow, self.wide = corners, quad, narrow, wide
+        self.lattice = np.full((blocked.shape[0] + 1, blocked.shape[1] + 1), -1, np.int32)
+        self.lattice[corners[:, 1].astype(np.int64), corners[:, 0].astype(np.int64)] = np.arange(len(corners))
+        self.idx = idx = scan_index(blocked, corners)
+        n = len(corners)
+        if not n:
+            self.indptr, self.indices, self.weights = np.zeros(1, np.int64), np.zeros(0, np.int64), np.zeros(0)
+            return
+        cap = 32
+        nb, count = corner_neighbours(blocked, clear, idx, corners, narrow, cap)
+        rows = np.repeat(np.arange(n), np.minimum(count, cap))
+        a = rows
+        b = nb[np.arange(cap)[None, :] < np.minimum(count, cap)[:, None]].astype(np.int64)
+        over = np.flatnonzero(count > cap)
+        if len(over):
+            offsets = np.r_[0, np.cumsum(count[over])].astype(np.int64)
+            extra = corner_neighbours_of(blocked, clear, idx, corners, narrow, over, offsets)
+            keep = count[rows] <= cap
+            a = np.r_[a[keep], np.repeat(over, count[over])]
+            b = np.r_[b[keep], extra.astype(np.int64)]
+        w = np.hypot(*(corners[a] - corners[b]).T)
+        m = sparse.coo_matrix((np.r_[w, w], (np.r_[a, b], np.r_[b, a])), shape=(n, n)).tocsr()
+        m.sort_indices()
+        self.indptr, self.indices, self.weights = (m.indptr.astype(np.int64), m.indices.astype(np.int64),
+                                                   m.data.astype(np.float64))
+
+    @property
+    def csr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.indptr, self.indices, self.weights
+
+    def shortest_paths(self, lm: np.ndarray, starts: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """`pair_shortest_paths` for (N, 2) starts and goals in cells, with landmark distances lm."""
+        return pair_shortest_paths(self.blocked, self.clear, self.idx, self.corners, self.quad, self.narrow,
+                                   self.wide, self.lattice, self.indptr, self.indices, self.weights, lm,
+                                   np.ascontiguousarray(starts, np.float64), np.ascontiguousarray(goals, np.float64))

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-from scipy import ndimage, sparse
+from scipy import ndimage
 
 from ..maps import OccupancyMap
 from . import _kernels as k
@@ -89,47 +89,20 @@ class GridWorld:
         return k.segments_blocked(self.raw_blocked, self.raw_clear, self.to_cells(a), self.to_cells(b))
 
     # --- exact shortest paths ---------------------------------------------------------------
-    def visibility_graph(self, region: int | None = None):
-        """Convex corners (C, 2) in cells, their quadrants, what their scans read, and the
-        visibility graph among them (CSR), for the corners touching `region` (all with None)."""
+    def visibility_graph(self, region: int | None = None) -> v.VisibilityGraph:
+        """The convex corners touching `region` (all with None) and the visibility graph among them."""
         key = ("vis", region)
         if key not in self._cache:
             mask = None if region is None else self.regions[0] == region
-            corners, quad = v.convex_corners(self.blocked, mask)
-            live = v.live_sides(self.blocked, corners, quad)
-            idx = v.scan_index(self.blocked, corners)
-            n = len(corners)
-            if n:
-                cap = 32
-                nb, count = v.corner_neighbours(self.blocked, self.clear, idx, corners, live, cap)
-                keep = np.arange(cap)[None, :] < np.minimum(count, cap)[:, None]
-                a = np.repeat(np.arange(n), np.minimum(count, cap))
-                b = nb[keep].astype(np.int64)
-                over = np.flatnonzero(count > cap)
-                if len(over):
-                    extra = [v.corner_neighbours_of(self.blocked, self.clear, idx, corners, live, int(i),
-                                                 int(count[i]))
-                             for i in over]
-                    a = np.r_[a[~np.isin(a, over)], np.repeat(over, count[over])]
-                    b = np.r_[b[~np.isin(np.repeat(np.arange(n), np.minimum(count, cap)), over)],
-                              np.concatenate(extra).astype(np.int64)]
-                w = np.hypot(*(corners[a] - corners[b]).T)
-                m = sparse.coo_matrix((np.r_[w, w], (np.r_[a, b], np.r_[b, a])), shape=(n, n)).tocsr()
-                m.sort_indices()
-                csr = (m.indptr.astype(np.int64), m.indices.astype(np.int64), m.data.astype(np.float64))
-            else:
-                csr = (np.zeros(1, np.int64), np.zeros(0, np.int64), np.zeros(0))
-            self._cache[key] = (corners, quad, idx, csr)
+            self._cache[key] = v.VisibilityGraph(self.blocked, self.clear, mask)
         return self._cache[key]
 
     def shortest_path_lengths(self, starts: np.ndarray, goals: np.ndarray, region: int | None = None) -> np.ndarray:
         """Exact any-angle shortest obstacle-free path lengths (metres; inf when none) between world points."""
         if len(starts) == 0:
             return np.zeros(0)
-        corners, quad, idx, (indptr, indices, weights) = self.visibility_graph(region)
+        vg = self.visibility_graph(region)
         key = ("landmarks", region)
         if key not in self._cache:
-            self._cache[key] = v.landmarks(indptr, indices, weights, LANDMARKS)
-        d = v.pair_shortest_paths(self.blocked, self.clear, idx, corners, quad, indptr, indices, weights,
-                                  self._cache[key], self.to_cells(starts), self.to_cells(goals))
-        return d * self.map.resolution
+            self._cache[key] = v.landmarks(*vg.csr, LANDMARKS)
+        return vg.shortest_paths(self._cache[key], self.to_cells(starts), self.to_cells(goals)) * self.map.resolution

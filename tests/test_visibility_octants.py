@@ -1,0 +1,184 @@
+"""The octants a shortest path can bend in at a corner (`bend_octants`), and exact path lengths on
+noisy grids (speckle, jagged walls, diagonal staircases and pinches, thin gaps) against the slow
+reference, with starts and goals anywhere: cell centres, cell sides, lattice points, inside cells."""
+
+import heapq
+import math
+
+import numpy as np
+import pytest
+
+import reference as ref
+from topoeval.maps import OccupancyMap
+from topoeval.metrics import _visibility as v
+from topoeval.metrics.world import GridWorld
+
+
+def octants_at(g, point):
+    corners, quad = v.convex_corners(g)
+    narrow, wide = v.bend_octants(g, corners, quad)
+    i = next(i for i, c in enumerate(corners) if tuple(c) == point)
+    return int(quad[i]), int(narrow[i]), int(wide[i])
+
+
+def test_a_lone_blocked_cell_keeps_both_octants_on_both_sides():
+    g = np.zeros((5, 5), np.uint8)
+    g[2, 2] = 1
+    # corner (3, 3) wraps the cell at its south-west; its free sides run north-west and south-east:
+    # west-high (bit 3), north-low (4), south-high (7), east-low (0)
+    assert octants_at(g, (3.0, 3.0)) == (0, 0b10011001, 0b10011001)
+
+
+def test_a_corner_on_a_straight_staircase_is_no_bend():
+    rows, cols = np.indices((6, 6))
+    g = (rows + cols <= 4).astype(np.uint8)  # a wall stepping down to the right
+    # corner (3, 3) wraps cell (row 2, col 2) at its south-west; that cell's diagonal neighbours
+    # along the wall, (row 3, col 1) and (row 1, col 3), shut the near octants of both sides, and
+    # each far octant would pair only with the other side's near one
+    quad, narrow, wide = octants_at(g, (3.0, 3.0))
+    assert quad == 0 and narrow == 0 and wide == (1 << 4) | (1 << 0)
+
+
+def test_a_side_closed_beyond_its_free_cell_keeps_only_what_pairs_with_the_other():
+    g = np.zeros((4, 5), np.uint8)
+    g[1, 1] = 1  # corner (2, 2) wraps it at its south-west
+    g[2, 0] = 1  # the cell beyond the north-west free cell, westwards: the near octant there is shut
+    quad, narrow, wide = octants_at(g, (2.0, 2.0))
+    assert quad == 0
+    assert wide == 0b10011001 & ~(1 << 3)  # west-high shut
+    assert narrow == wide & ~(1 << 0)  # east-low would pair only with west-high
+
+
+# --- exact lengths against the reference ------------------------------------------------------------
+def grid(rng, h, w, kind):
+    g = np.zeros((h, w), np.uint8)
+    if kind == "speckle":
+        g = (rng.random((h, w)) < rng.uniform(0.08, 0.4)).astype(np.uint8)
+    elif kind == "jagged":
+        for c in range(w):
+            g[: rng.integers(0, 3), c] = 1
+            g[h - rng.integers(0, 3):, c] = 1
+        for r in range(h):
+            g[r, : rng.integers(0, 3)] = 1
+        g[rng.random((h, w)) < 0.06] = 1
+    elif kind == "staircase":
+        for _ in range(rng.integers(2, 5)):
+            r, c, d = rng.integers(0, h), rng.integers(0, w), rng.choice([-1, 1])
+            for k in range(rng.integers(3, 9)):
+                if 0 <= r + k < h and 0 <= c + d * k < w:
+                    g[r + k, c + d * k] = 1
+                    if rng.random() < 0.4 and 0 <= c + d * (k + 1) < w:
+                        g[r + k, c + d * (k + 1)] = 1
+    else:  # walls with thin gaps
+        g[rng.integers(1, h - 1), :] = 1
+        g[:, rng.integers(1, w - 1)] = 1
+        g[rng.random((h, w)) < 0.05] = 1
+        free_row = np.flatnonzero(g.all(axis=1))
+        for r in free_row:
+            g[r, rng.integers(0, w, 2)] = 0
+        for c in np.flatnonzero(g.all(axis=0)):
+            g[rng.integers(0, h, 2), c] = 0
+    return g
+
+
+def points(rng, g, n):
+    h, w = g.shape
+    free = np.argwhere(g == 0)
+    out = []
+    for r, c in free[rng.integers(0, len(free), n)]:
+        kind = rng.integers(4)
+        if kind == 0:
+            out.append((c + 0.5, r + 0.5))
+        elif kind == 1:  # a lattice point with at most one blocked cell round it: free or a convex corner
+            i, j = c + rng.integers(0, 2), r + rng.integers(0, 2)
+            ok = 0 < i < w and 0 < j < h and g[j - 1:j + 1, i - 1:i + 1].sum() <= 1
+            out.append((i, j) if ok else (c + 0.5, r + 0.5))
+        elif kind == 2:
+            out.append((c + rng.integers(0, 2), r + rng.random()) if rng.random() < 0.5 else (c + rng.random(), r + rng.integers(0, 2)))
+        else:
+            out.append((c + rng.random(), r + rng.random()))
+    return np.array(out, float)
+
+
+class Reference:
+    """The reference's shortest paths with the lattice-to-lattice visibility computed once per grid."""
+
+    def __init__(self, g):
+        self.g = g
+        h, w = g.shape
+        self.lattice = [(i, j) for j in range(h + 1) for i in range(w + 1)]
+        self.adj = {p: [] for p in self.lattice}
+        for a in range(len(self.lattice)):
+            for b in range(a + 1, len(self.lattice)):
+                p, q = self.lattice[a], self.lattice[b]
+                if not ref.segment_blocked(g, p, q):
+                    self.adj[p].append(q)
+                    self.adj[q].append(p)
+
+    def length(self, s, t):
+        s, t = tuple(s), tuple(t)
+        if not ref.segment_blocked(self.g, s, t):
+            return math.dist(s, t)
+        to_t = {p for p in self.lattice if not ref.segment_blocked(self.g, p, t)}
+        dist = {}
+        heap = [(math.dist(s, p), p) for p in self.lattice if not ref.segment_blocked(self.g, s, p)]
+        heapq.heapify(heap)
+        best = math.inf
+        while heap:
+            d, p = heapq.heappop(heap)
+            if d >= best:
+                break
+            if p in dist:
+                continue
+            dist[p] = d
+            if p in to_t:
+                best = min(best, d + math.dist(p, t))
+            for q in self.adj[p]:
+                if q not in dist:
+                    heapq.heappush(heap, (d + math.dist(p, q), q))
+        return best
+
+
+@pytest.mark.parametrize("kind", ["speckle", "jagged", "staircase", "gaps"])
+@pytest.mark.parametrize("seed", range(2))
+def test_paths_anywhere_match_the_reference(kind, seed):
+    rng = np.random.default_rng(seed)
+    g = grid(rng, int(rng.integers(5, 8)), int(rng.integers(5, 8)), kind)
+    if (g == 0).sum() < 2:
+        pytest.skip("no free cells drawn")
+    world = GridWorld(OccupancyMap(g, 1.0))
+    starts, goals = points(rng, g, 12), points(rng, g, 12)
+    got = world.shortest_path_lengths(starts, goals)
+    r = Reference(g)
+    for s, t, d in zip(starts, goals, got):
+        want = r.length(s, t)
+        assert (math.isinf(d) and math.isinf(want)) or abs(d - want) < 1e-9, (s, t, d, want)
+
+
+def test_bends_off_the_graph_next_to_the_start_and_goal_are_needed():
+    """Paths from inside a corner's cells that bend there in a wide-only octant: without the ways
+    off the graph some come out longer (or unfound); with them every one is the reference's."""
+    rng = np.random.default_rng(3)
+    differ = 0
+    for _ in range(12):
+        if differ >= 2:
+            break
+        g = grid(rng, 7, 7, "jagged")
+        world = GridWorld(OccupancyMap(g, 1.0))
+        vg = world.visibility_graph()
+        starts, goals = points(rng, g, 40), points(rng, g, 40)
+        lm = v.landmarks(*vg.csr, 4)
+        full = vg.shortest_paths(lm, starts, goals)
+        wide = vg.wide
+        vg.wide = vg.narrow  # no way off the graph
+        try:
+            graph_only = vg.shortest_paths(lm, starts, goals)
+        finally:
+            vg.wide = wide
+        assert np.all(graph_only >= full - 1e-9)
+        worse = np.flatnonzero(graph_only > full + 1e-9)[:2]
+        r = Reference(g) if len(worse) else None
+        for k in worse:
+            differ += 1
+            assert abs(full[k] - r.length(starts[k], goals[k])) < 1e-9
+    assert differ > 0
