@@ -192,3 +192,53 @@ def test_a_non_finite_anchor_pose_names_the_graph(meta, name):
                                "attributes": {"anchor_pose": [1.0, math.nan, 0.0]}}], meta=meta)
     with pytest.raises(InputError, match="^" + re.escape(f"{name}: an anchor_pose has NaN or infinite values") + "$"):
         anchor_poses(g)
+
+
+# --- the region pairs are drawn from, and the trajectory's regions ------------------------------------
+def split_rooms():
+    from topoeval.maps import OccupancyMap
+
+    g = np.zeros((4, 9), np.uint8)
+    g[:, 5] = 1  # region 1: x in [0, 5], 20 cells; region 2: x in [6, 9], 12 cells
+    return OccupancyMap(g, 1.0)
+
+
+@pytest.mark.parametrize("gt, region_cells, x_range", [
+    (None, 20, (0, 5)), (np.array([[7.5, 1.5], [8.5, 0.5]]), 12, (6, 9)),
+    # poses only on the wall: the largest region
+    (np.array([[5.5, 1.5]]), 20, (0, 5)),
+])
+def test_sample_pairs_draws_from_the_trajectory_region(gt, region_cells, x_range):
+    from topoeval.metrics.navigation import sample_pairs
+    from topoeval.metrics.world import GridWorld
+
+    w = GridWorld(split_rooms())
+    p = sample_pairs(w, 30, 4, gt)
+    assert p.region_cells == region_cells and p.starts.shape == p.goals.shape == (30, 2)
+    for pts in (p.starts, p.goals):
+        assert np.all((pts[:, 0] > x_range[0]) & (pts[:, 0] < x_range[1])) and np.all(pts % 1 == 0.5)
+    assert not np.any(np.all(p.starts == p.goals, axis=1))
+    # each room is convex: the true lengths are the straight ones
+    np.testing.assert_allclose(p.gt_lengths, np.linalg.norm(p.starts - p.goals, axis=1), rtol=1e-12)
+    again, other = sample_pairs(w, 30, 4, gt), sample_pairs(w, 30, 5, gt)
+    assert np.array_equal(again.starts, p.starts) and np.array_equal(again.goals, p.goals)
+    assert not np.array_equal(other.starts, p.starts)
+    assert len(sample_pairs(w, 0, 4, gt).starts) == 0
+
+
+def test_trajectory_regions():
+    from topoeval.maps import OccupancyMap
+    from topoeval.metrics.connectivity import trajectory_regions
+    from topoeval.metrics.world import GridWorld
+
+    w = GridWorld(split_rooms())
+    assert trajectory_regions(w, None).tolist() == [1]  # the largest
+    assert trajectory_regions(w, np.zeros((0, 2))).tolist() == [1]
+    assert trajectory_regions(w, np.array([[7.5, 1.5]])).tolist() == [2]
+    assert trajectory_regions(w, np.array([[7.5, 1.5], [0.5, 0.5], [5.5, 0.5], [7.5, 2.5]])).tolist() == [1, 2]
+    assert trajectory_regions(w, np.array([[5.5, 0.5], [-3.0, 0.0]])).tolist() == [1]  # wall and outside only
+    g = np.zeros((4, 9), np.uint8)
+    g[:, 2] = 1  # now the right region is the larger
+    assert trajectory_regions(GridWorld(OccupancyMap(g, 1.0)), None).tolist() == [2]
+    out = trajectory_regions(GridWorld(OccupancyMap(np.ones((3, 3), np.uint8), 1.0)), np.array([[1.5, 1.5]]))
+    assert out.dtype == np.int32 and out.shape == (0,)
