@@ -12,6 +12,7 @@ then the episode's map).
     python benchmarks/bench_metrics.py            # every case
     python benchmarks/bench_metrics.py --small    # the 600x300 map only
     python benchmarks/bench_metrics.py --real     # the real maps only
+    python benchmarks/bench_metrics.py --slam     # the SLAM-like 2000x2000 map only
 """
 
 from __future__ import annotations
@@ -226,11 +227,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--small", action="store_true", help="only the 600x300 map")
     ap.add_argument("--real", action="store_true", help="only the real maps")
+    ap.add_argument("--slam", action="store_true", help="only the SLAM-like 2000x2000 map")
     ap.add_argument("--budget", type=float, default=20.0, help="seconds to spend timing the baseline per floor")
     args = ap.parse_args()
     import numba
 
     print(f"numba threads: {numba.get_num_threads()}")
+    if args.slam:
+        run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget)
+        return
     if not args.real:
         run("small map", office_floor(600, 300, 0.05, seed=1), 500, 1000, 1000, args.budget)
     if args.small:

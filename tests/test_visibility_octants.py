@@ -182,3 +182,15 @@ def test_bends_off_the_graph_next_to_the_start_and_goal_are_needed():
             differ += 1
             assert abs(full[k] - r.length(starts[k], goals[k])) < 1e-9
     assert differ > 0
+
+
+def test_graph_built_in_small_blocks_with_little_room_is_the_same(monkeypatch):
+    g = grid(np.random.default_rng(4), 30, 30, "speckle")
+    world = GridWorld(OccupancyMap(g, 1.0))
+    whole = world.visibility_graph()
+    monkeypatch.setattr(v, "NEIGHBOUR_ROOM", 2)
+    monkeypatch.setattr(v, "CORNER_BLOCK", 37)
+    small = v.VisibilityGraph(world.blocked, world.clear)
+    assert len(whole.indices) > 4 * len(whole.corners)  # many corners overflow the room of 2
+    for name in ("indptr", "indices", "weights"):
+        assert np.array_equal(getattr(whole, name), getattr(small, name))

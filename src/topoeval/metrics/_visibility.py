@@ -37,6 +37,8 @@ _SLOPE_EPS = 1e-9  # shadow cones shrink by this (slope units): the scan errs on
 _ROW_EPS = 1e-7  # lattice points within this many cells of a visible ray are candidates
 _MARGIN = 1e-6  # slope margin inside a visible interval that no blocked cell's edge can be within
 _INF = np.inf
+#: neighbours stored per corner in one pass (corners with more are scanned again), and corners per pass
+NEIGHBOUR_ROOM, CORNER_BLOCK = 256, 8192
 
 
 def convex_corners(blocked: np.ndarray, region: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -447,19 +449,21 @@ def _is_neighbour(blocked, clear, corners, live, a, b, sure):
 
 
 @njit(cache=True, parallel=True)
-def corner_neighbours(blocked, clear, idx, corners, live, cap):
-    """For each corner a, the corners b > a it sees with a segment in a live octant at both ends.
+def corner_neighbours(blocked, clear, idx, corners, live, cap, lo, hi):
+    """For each corner a in lo..hi-1, the corners b > a it sees with a segment in a live octant at
+    both ends.
 
-    Returns (nb, count): nb (C, cap) int32 holds the first `cap` of them, count (C,) the number of
-    them; rows with count > cap are to be redone by `corner_neighbours_of` with more room.
+    Returns (nb, count): row a - lo of nb (hi - lo, cap) int32 holds the first `cap` of them, of
+    count (hi - lo,) the number of them; rows with count > cap are to be redone by
+    `corner_neighbours_of` with more room.
     """
     n = corners.shape[0]
-    nb = np.empty((n, cap), np.int32)
-    count = np.zeros(n, np.int64)
-    chunks = min(n, 256)
+    nb = np.empty((hi - lo, cap), np.int32)
+    count = np.zeros(hi - lo, np.int64)
+    chunks = min(hi - lo, 16)
     for t in prange(chunks):
         stamp = np.zeros(n, np.int64)
-        for a in range(t, n, chunks):
+        for a in range(lo + t, hi, chunks):
             ax = corners[a, 0]
             ay = corners[a, 1]
             cands, sure = scan_candidates(idx, ax, ay, live[a], stamp, a + 1, True)
@@ -468,9 +472,9 @@ def corner_neighbours(blocked, clear, idx, corners, live, cap):
                 b = cands[j]
                 if _is_neighbour(blocked, clear, corners, live, a, b, sure[j]):
                     if m < cap:
-                        nb[a, m] = b
+                        nb[a - lo, m] = b
                     m += 1
-            count[a] = m
+            count[a - lo] = m
     return nb, count
 
 
@@ -801,18 +805,23 @@ class VisibilityGraph:
         if not n:
             self.indptr, self.indices, self.weights = np.zeros(1, np.int64), np.zeros(0, np.int64), np.zeros(0)
             return
-        cap = 32
-        nb, count = corner_neighbours(blocked, clear, idx, corners, narrow, cap)
-        rows = np.repeat(np.arange(n), np.minimum(count, cap))
-        a = rows
-        b = nb[np.arange(cap)[None, :] < np.minimum(count, cap)[:, None]].astype(np.int64)
-        over = np.flatnonzero(count > cap)
-        if len(over):
-            offsets = np.r_[0, np.cumsum(count[over])].astype(np.int64)
-            extra = corner_neighbours_of(blocked, clear, idx, corners, narrow, over, offsets)
-            keep = count[rows] <= cap
-            a = np.r_[a[keep], np.repeat(over, count[over])]
-            b = np.r_[b[keep], extra.astype(np.int64)]
+        # in blocks of corners, so that room for many neighbours per corner costs little memory
+        cap, block = NEIGHBOUR_ROOM, CORNER_BLOCK
+        a_parts, b_parts = [], []
+        for lo in range(0, n, block):
+            nb, count = corner_neighbours(blocked, clear, idx, corners, narrow, cap, lo, min(n, lo + block))
+            rows = np.repeat(np.arange(lo, lo + len(count)), np.minimum(count, cap))
+            b = nb[np.arange(cap)[None, :] < np.minimum(count, cap)[:, None]].astype(np.int64)
+            over = np.flatnonzero(count > cap)
+            if len(over):
+                keep = count[rows - lo] <= cap
+                offsets = np.r_[0, np.cumsum(count[over])].astype(np.int64)
+                extra = corner_neighbours_of(blocked, clear, idx, corners, narrow, over + lo, offsets)
+                rows = np.r_[rows[keep], np.repeat(over + lo, count[over])]
+                b = np.r_[b[keep], extra.astype(np.int64)]
+            a_parts.append(rows)
+            b_parts.append(b)
+        a, b = np.concatenate(a_parts), np.concatenate(b_parts)
         w = np.hypot(*(corners[a] - corners[b]).T)
         m = sparse.coo_matrix((np.r_[w, w], (np.r_[a, b], np.r_[b, a])), shape=(n, n)).tocsr()
         m.sort_indices()
