@@ -321,13 +321,25 @@ class LocalGridMapper(Mapper):
         peaks = search(field, pts, pred, res=p.resolution, xy_window=window[0], yaw_window=window[1], xy_step=step,
                        yaw_step=yaw_step, sigma=max(0.1, step), peaks=3, separation=0.3,
                        yaw_separation=math.radians(5))
-        info = np.linalg.inv(self.filter.pose_cov + np.diag([1e-8, 1e-8, 1e-10]))
+        # the prediction's density: each filter mode's Gaussian, weighed by the mode's probability
+        modes = getattr(self.filter, "models", [self.filter])
+        weights = getattr(self.filter, "mu", [1.0])
+        terms = []
+        for w, m in zip(weights, modes):
+            cov = m.pose_cov + np.diag([1e-8, 1e-8, 1e-10])
+            terms.append((m.pose.copy(), np.linalg.inv(cov), math.log(max(float(w), 1e-300))
+                          - 0.5 * math.log(float(np.linalg.det(cov)))))
         sigma = p.resolution
 
         def cost(pose: np.ndarray) -> float:
-            d = pose - pred
-            d[2] = wrap(d[2])
-            return fit_cost(field, pts, pose, p.resolution, 3 * sigma) / sigma ** 2 + float(d @ info @ d)
+            logs = []
+            for mean, info, log_w in terms:
+                d = pose - mean
+                d[2] = wrap(d[2])
+                logs.append(log_w - 0.5 * float(d @ info @ d))
+            top = max(logs)
+            prior = top + math.log(sum(math.exp(v - top) for v in logs))
+            return fit_cost(field, pts, pose, p.resolution, 3 * sigma) / sigma ** 2 - 2 * prior
 
         best, best_cost = local, cost(local[0])
         for start, _ in peaks:
