@@ -242,3 +242,49 @@ def test_trajectory_regions():
     assert trajectory_regions(GridWorld(OccupancyMap(g, 1.0)), None).tolist() == [2]
     out = trajectory_regions(GridWorld(OccupancyMap(np.ones((3, 3), np.uint8), 1.0)), np.array([[1.5, 1.5]]))
     assert out.dtype == np.int32 and out.shape == (0,)
+
+
+def small_regions():
+    from topoeval.maps import OccupancyMap
+
+    g = np.ones((3, 7), np.uint8)
+    g[1, 1:3] = 0  # region 1: two cells side by side, centres x = 1.5 and 2.5
+    g[1, 4] = 0  # region 2: one cell, centre x = 4.5
+    return OccupancyMap(g, 1.0)
+
+
+def test_draw_pairs_in_one_region():
+    from topoeval.metrics.navigation import draw_pairs
+    from topoeval.metrics.world import GridWorld
+
+    w = GridWorld(small_regions())
+    p = draw_pairs(w, [1], 40, 0)
+    # the only pairs of two different cells: 1.5 -> 2.5 and back, 1 m apart
+    assert p.region_cells == 2 and p.starts.shape == (40, 2)
+    assert set(p.starts[:, 0].tolist()) == {1.5, 2.5} and np.all(p.starts[:, 0] + p.goals[:, 0] == 4.0)
+    assert p.gt_lengths.tolist() == [1.0] * 40
+    assert len(draw_pairs(w, [1], 1, 0).starts) == 1
+    # one cell, no region (0: the walls) or no pairs asked: nothing to draw
+    for labels, n, cells in (([2], 5, 1), ([0], 5, 0), ([1], 0, 2)):
+        e = draw_pairs(w, labels, n, 0)
+        assert e.region_cells == cells and e.starts.shape == e.goals.shape == (0, 2) and e.gt_lengths.shape == (0,)
+    # the goals of a larger region spread over it
+    big = draw_pairs(GridWorld(split_rooms()), [2], 30, 0)
+    assert big.region_cells == 12 and len(np.unique(big.goals, axis=0)) > 2
+
+
+def test_draw_pairs_over_several_regions():
+    from topoeval.metrics.navigation import draw_pairs
+    from topoeval.metrics.world import GridWorld
+
+    w = GridWorld(split_rooms())
+    p = draw_pairs(w, [1, 2], 60, 0)
+    assert p.region_cells == 32
+    left = p.starts[:, 0] < 5
+    assert 0 < left.sum() < 60  # starts in both regions, each goal in its start's region
+    assert np.array_equal(p.goals[:, 0] < 5, left) and not np.any(np.all(p.starts == p.goals, axis=1))
+    np.testing.assert_allclose(p.gt_lengths, np.linalg.norm(p.starts - p.goals, axis=1), rtol=1e-12)
+    # a region of one cell is left out: every pair is in the two-cell region
+    q = draw_pairs(GridWorld(small_regions()), [1, 2], 20, 0)
+    assert q.region_cells == 2 and set(q.starts[:, 0].tolist()) <= {1.5, 2.5}
+    assert draw_pairs(GridWorld(small_regions()), [2], 20, 0).region_cells == 1
