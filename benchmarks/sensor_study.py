@@ -93,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
                     result = evaluate(graph, episode.gt_map, episode.gt_trajectory(), est, cfg, ground_truth=truth)
                     values = {m: _value(result.values, m) for m in METRICS}
                     values["map_s"] = time.perf_counter() - t0
+                    print(f"  {method} {condition}: mapped and scored in {values['map_s']:.1f} s", flush=True)
                     rows.setdefault((scene_name, method, condition), {})[(w, h)] = values
 
     finest = max(resolutions, key=lambda r: r[0] * r[1])
