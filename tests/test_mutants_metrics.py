@@ -288,3 +288,35 @@ def test_draw_pairs_over_several_regions():
     q = draw_pairs(GridWorld(small_regions()), [1, 2], 20, 0)
     assert q.region_cells == 2 and set(q.starts[:, 0].tolist()) <= {1.5, 2.5}
     assert draw_pairs(GridWorld(small_regions()), [2], 20, 0).region_cells == 1
+
+
+def test_se2_anchor_pose_turned_by_sixty_degrees():
+    # belief (1, 0), yaw 60 degrees; the vertex 1 m to its right is (1 + sin 60, -cos 60)
+    g = TopoGraph.from_lists([{"id": "a", "position": [1 + S60, -C60, 0.7], "t": 1.0,
+                               "attributes": {"anchor_pose": [1.0, 0.0, math.pi / 3]}}])
+    pos, mode = reconstruct_positions(g, _gt([0, 0, 0.5, C30]), None)
+    assert mode == "se2+anchor_poses"
+    np.testing.assert_allclose(pos, [SE2_EXPECTED], atol=1e-12)
+
+
+def test_draw_pairs_leaves_out_the_walls_label():
+    from topoeval.metrics.navigation import draw_pairs
+    from topoeval.metrics.world import GridWorld
+
+    p = draw_pairs(GridWorld(split_rooms()), [0, 2], 20, 0)
+    assert p.region_cells == 12 and np.all(p.starts[:, 0] > 6) and np.all(p.goals[:, 0] > 6)
+
+
+def test_trajectory_regions_are_those_of_the_raw_map():
+    from topoeval.maps import OccupancyMap
+    from topoeval.metrics.connectivity import trajectory_regions
+    from topoeval.metrics.world import GridWorld
+
+    g = np.zeros((10, 21), np.uint8)
+    g[:, 10] = 1
+    g[4:6, 10] = 0  # a door 0.2 m wide: one region raw, two once inflated by 0.18 m
+    w = GridWorld(OccupancyMap(g, 0.1), inflate_radius=0.18)
+    assert w.raw_regions[1] == 1 and w.regions[1] == 2
+    out = trajectory_regions(w, np.array([[1.55, 0.55]]))
+    assert out.tolist() == [1]
+    assert trajectory_regions(w, None).dtype == np.int32
