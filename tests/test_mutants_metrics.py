@@ -291,12 +291,14 @@ def test_draw_pairs_over_several_regions():
 
 
 def test_se2_anchor_pose_turned_by_sixty_degrees():
-    # belief (1, 0), yaw 60 degrees; the vertex 1 m to its right is (1 + sin 60, -cos 60)
-    g = TopoGraph.from_lists([{"id": "a", "position": [1 + S60, -C60, 0.7], "t": 1.0,
+    # belief (1, 0), yaw 60 degrees; the vertex at (2, -1) in that robot frame (both parts non-zero, so
+    # every entry of the rotation matters); the true pose (2, 1), yaw 60, puts it at (2, 1) + R60 (2, -1)
+    rel = [2 * C60 + S60, 2 * S60 - C60]
+    g = TopoGraph.from_lists([{"id": "a", "position": [1 + rel[0], rel[1], 0.7], "t": 1.0,
                                "attributes": {"anchor_pose": [1.0, 0.0, math.pi / 3]}}])
     pos, mode = reconstruct_positions(g, _gt([0, 0, 0.5, C30]), None)
     assert mode == "se2+anchor_poses"
-    np.testing.assert_allclose(pos, [SE2_EXPECTED], atol=1e-12)
+    np.testing.assert_allclose(pos, [[2 + rel[0], 1 + rel[1], 0.7]], atol=1e-12)
 
 
 def test_draw_pairs_leaves_out_the_walls_label():
