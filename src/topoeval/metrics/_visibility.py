@@ -639,172 +639,151 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
     """
     n = corners.shape[0]
     m = starts.shape[0]
-    out = np.full(m, np.inf)
-    chunks = min(m, 64)
-    for t in prange(chunks):
-        # one workspace per chunk of pairs; entries count for a pair only where ver holds its number
-        ws = (np.zeros(n, np.int64), np.full(n, -1, np.int64), np.empty(n), np.empty(n, np.int64),
-              np.empty(n, np.bool_), np.empty(n), np.full(n, -1, np.int64), np.full(n, -1, np.int64))
-        for i in range(t, m, chunks):
-            out[i] = _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights,
-                               lm, starts[i, 0], starts[i, 1], goals[i, 0], goals[i, 1], i, ws)
-    return out
-
-
-@njit(cache=True, inline="always")
-def _touch(ver, dist, done, hc, c, q):
-    if ver[c] != q:
-        ver[c] = q
-        dist[c] = np.inf
-        done[c] = False
-        hc[c] = -1.0
-
-
-@njit(cache=True)
-def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, lm,
-              sx, sy, gx, gy, q, ws):
-    """`pair_shortest_paths` for one pair, number q, in workspace ws."""
-    stamp, ver, dist, pred, done, hc, gmark, gfirst = ws
-    n = corners.shape[0]
     nl = lm.shape[1]
-    if not segment_blocked_fast(blocked, clear, sx, sy, gx, gy):
-        return math.sqrt((gx - sx) ** 2 + (gy - sy) ** 2)
-    if n == 0:
-        return np.inf
-    tag = 32 * q  # scan tags of this pair: tag + 1 the start's, + 2 the goal's, + 3... those next to them
-    cand_s, sure_s = scan_candidates(idx, sx, sy, -1, stamp, tag + 1)
-    cand_g, sure_g = scan_candidates(idx, gx, gy, -1, stamp, tag + 2)
-    if cand_s.shape[0] == 0 or cand_g.shape[0] == 0:
-        return np.inf
-    # gmark: 2 q + 2 marks the goal's candidates, 2 q + 3 those its scan is sure about
-    dg = np.full(nl, np.inf)
-    for j in range(cand_g.shape[0]):
-        c = cand_g[j]
-        gmark[c] = 2 * q + (3 if sure_g[j] else 2)
-        cx, cy = corners[c, 0], corners[c, 1]
-        if _tangent(quad[c], gx - cx, gy - cy):
-            r = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
-            for k in range(nl):
-                if lm[c, k] + r < dg[k]:
-                    dg[k] = lm[c, k] + r
-    # the ways off the graph next to the start and the goal
-    sp_s = _specials(lattice, corners, quad, narrow, wide, sx, sy)
-    sp_g = _specials(lattice, corners, quad, narrow, wide, gx, gy)
-    via_s = np.empty(0, np.int64)  # start joins: corner, through x, length
-    via_sx = np.empty(0, np.int64)
-    via_sd = np.empty(0)
-    gnext = np.empty(0, np.int64)  # goal ways c-x-g, sorted by c; gfirst[c] = q n + first index
-    gvia = np.empty(0, np.int64)
-    glen = np.empty(0)
-    for j in range(sp_s.shape[0]):
-        x = sp_s[j]
-        if segment_blocked_fast(blocked, clear, sx, sy, corners[x, 0], corners[x, 1]):
+    out = np.full(m, np.inf)
+    for i in prange(m):
+        sx, sy = starts[i, 0], starts[i, 1]
+        gx, gy = goals[i, 0], goals[i, 1]
+        if not segment_blocked_fast(blocked, clear, sx, sy, gx, gy):
+            out[i] = math.sqrt((gx - sx) ** 2 + (gy - sy) ** 2)
             continue
-        ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, sx, sy, stamp, tag + 3 + j)
-        d0 = math.sqrt((sx - corners[x, 0]) ** 2 + (sy - corners[x, 1]) ** 2)
-        via_s = np.concatenate((via_s, ids))
-        via_sx = np.concatenate((via_sx, np.full(ids.shape[0], x, np.int64)))
-        via_sd = np.concatenate((via_sd, d0 + lens))
-    for j in range(sp_g.shape[0]):
-        x = sp_g[j]
-        if segment_blocked_fast(blocked, clear, gx, gy, corners[x, 0], corners[x, 1]):
+        if n == 0:
             continue
-        ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, gx, gy, stamp,
-                               tag + 3 + sp_s.shape[0] + j)
-        d0 = math.sqrt((gx - corners[x, 0]) ** 2 + (gy - corners[x, 1]) ** 2)
-        gnext = np.concatenate((gnext, ids))
-        gvia = np.concatenate((gvia, np.full(ids.shape[0], x, np.int64)))
-        glen = np.concatenate((glen, d0 + lens))
-    if gnext.shape[0]:
-        order = np.argsort(gnext)
-        gnext, gvia, glen = gnext[order], gvia[order], glen[order]
-        for j in range(gnext.shape[0] - 1, -1, -1):
-            gfirst[gnext[j]] = (q << 32) + j
-            for k in range(nl):
-                if lm[gnext[j], k] + glen[j] < dg[k]:
-                    dg[k] = lm[gnext[j], k] + glen[j]
-    nd_ = cand_s.shape[0]
-    ns = nd_ + via_s.shape[0]
-    js = np.concatenate((cand_s, via_s))
-    jp = np.concatenate((np.full(nd_, -1, np.int64), via_sx))
-    ds = np.empty(ns)
-    fs = np.empty(ns)
-    for j in range(ns):
-        c = js[j]
-        _touch(ver, dist, done, hc, c, q)
-        cx, cy = corners[c, 0], corners[c, 1]
-        ds[j] = math.sqrt((sx - cx) ** 2 + (sy - cy) ** 2) if j < nd_ else via_sd[j - nd_]
-        fs[j] = ds[j] + _bound(lm, dg, hc, c, gx, gy, cx, cy)
-    order = np.argsort(fs)
-    nxt = 0  # next start candidate in `order`
-    cap = indices.shape[0] + ns + 1
-    hk = np.empty(min(cap, 1024), dtype=np.float64)
-    hv = np.empty(min(cap, 1024), dtype=np.int64)
-    size = 0
-    best = np.inf
-    while True:
-        top = hk[0] if size > 0 else np.inf
-        # join the start to candidates that could come before the heap's top
-        while nxt < ns:
-            j = order[nxt]
+        stamp = np.zeros(n, np.int64)
+        cand_s, sure_s = scan_candidates(idx, sx, sy, -1, stamp, 1)
+        cand_g, sure_g = scan_candidates(idx, gx, gy, -1, stamp, 2)
+        if cand_s.shape[0] == 0 or cand_g.shape[0] == 0:
+            continue
+        # stamp 2 marks the goal's candidates, 3 those its scan is sure about
+        dg = np.full(nl, np.inf)
+        for j in range(cand_g.shape[0]):
+            c = cand_g[j]
+            stamp[c] = 3 if sure_g[j] else 2
+            cx, cy = corners[c, 0], corners[c, 1]
+            if _tangent(quad[c], gx - cx, gy - cy):
+                r = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
+                for k in range(nl):
+                    if lm[c, k] + r < dg[k]:
+                        dg[k] = lm[c, k] + r
+        # the ways off the graph next to the start and the goal
+        sp_s = _specials(lattice, corners, quad, narrow, wide, sx, sy)
+        sp_g = _specials(lattice, corners, quad, narrow, wide, gx, gy)
+        via_s = np.empty(0, np.int64)  # start joins: corner, through x, length
+        via_sx = np.empty(0, np.int64)
+        via_sd = np.empty(0)
+        gnext = np.empty(0, np.int64)  # goal ways c-x-g, sorted by c
+        gvia = np.empty(0, np.int64)
+        glen = np.empty(0)
+        gfirst = np.full(n if sp_g.shape[0] else 0, -1, np.int64)
+        if sp_s.shape[0] or sp_g.shape[0]:
+            stamp2 = np.zeros(n, np.int64)
+            for j in range(sp_s.shape[0]):
+                x = sp_s[j]
+                if segment_blocked_fast(blocked, clear, sx, sy, corners[x, 0], corners[x, 1]):
+                    continue
+                ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, sx, sy, stamp2, j + 1)
+                d0 = math.sqrt((sx - corners[x, 0]) ** 2 + (sy - corners[x, 1]) ** 2)
+                via_s = np.concatenate((via_s, ids))
+                via_sx = np.concatenate((via_sx, np.full(ids.shape[0], x, np.int64)))
+                via_sd = np.concatenate((via_sd, d0 + lens))
+            for j in range(sp_g.shape[0]):
+                x = sp_g[j]
+                if segment_blocked_fast(blocked, clear, gx, gy, corners[x, 0], corners[x, 1]):
+                    continue
+                ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, gx, gy, stamp2,
+                                       sp_s.shape[0] + j + 1)
+                d0 = math.sqrt((gx - corners[x, 0]) ** 2 + (gy - corners[x, 1]) ** 2)
+                gnext = np.concatenate((gnext, ids))
+                gvia = np.concatenate((gvia, np.full(ids.shape[0], x, np.int64)))
+                glen = np.concatenate((glen, d0 + lens))
+            order = np.argsort(gnext)
+            gnext, gvia, glen = gnext[order], gvia[order], glen[order]
+            for j in range(gnext.shape[0] - 1, -1, -1):
+                gfirst[gnext[j]] = j
+                for k in range(nl):
+                    if lm[gnext[j], k] + glen[j] < dg[k]:
+                        dg[k] = lm[gnext[j], k] + glen[j]
+        hc = np.full(n, -1.0)
+        nd_ = cand_s.shape[0]
+        ns = nd_ + via_s.shape[0]
+        js = np.concatenate((cand_s, via_s))
+        jp = np.concatenate((np.full(nd_, -1, np.int64), via_sx))
+        ds = np.empty(ns)
+        fs = np.empty(ns)
+        for j in range(ns):
             c = js[j]
-            f = fs[j]
-            if f > top or f >= best:
+            cx, cy = corners[c, 0], corners[c, 1]
+            ds[j] = math.sqrt((sx - cx) ** 2 + (sy - cy) ** 2) if j < nd_ else via_sd[j - nd_]
+            fs[j] = ds[j] + _bound(lm, dg, hc, c, gx, gy, cx, cy)
+        order = np.argsort(fs)
+        nxt = 0  # next start candidate in `order`
+        dist = np.full(n, np.inf)
+        pred = np.full(n, -1, np.int64)  # -1: the start
+        done = np.zeros(n, dtype=np.bool_)
+        cap = indices.shape[0] + ns + 1
+        hk = np.empty(cap, dtype=np.float64)
+        hv = np.empty(cap, dtype=np.int64)
+        size = 0
+        best = np.inf
+        while True:
+            top = hk[0] if size > 0 else np.inf
+            # join the start to candidates that could come before the heap's top
+            while nxt < ns:
+                j = order[nxt]
+                c = js[j]
+                f = fs[j]
+                if f > top or f >= best:
+                    break
+                nxt += 1
+                if f == np.inf or ds[j] >= dist[c]:
+                    continue
+                if j >= nd_ or (_tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]) and
+                                _visible(blocked, clear, sx, sy, corners[c, 0], corners[c, 1], sure_s[j])):
+                    dist[c] = ds[j]
+                    pred[c] = jp[j]
+                    size = _heap_push(hk, hv, size, f, c)
+                    top = hk[0]
+            if size == 0:
                 break
-            nxt += 1
-            if f == np.inf or ds[j] >= dist[c]:
+            f, c, size = _heap_pop(hk, hv, size)
+            if f >= best:
+                break
+            if done[c]:
                 continue
-            if j >= nd_ or (_tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]) and
-                            _visible(blocked, clear, sx, sy, corners[c, 0], corners[c, 1], sure_s[j])):
-                dist[c] = ds[j]
-                pred[c] = jp[j]
-                if size == hk.shape[0]:
-                    hk, hv = _grow(hk, size), _grow(hv, size)
-                size = _heap_push(hk, hv, size, f, c)
-                top = hk[0]
-        if size == 0:
-            break
-        f, c, size = _heap_pop(hk, hv, size)
-        if f >= best:
-            break
-        if done[c]:
-            continue
-        done[c] = True
-        dc = dist[c]
-        cx, cy = corners[c, 0], corners[c, 1]
-        p = pred[c]
-        ix = cx - (sx if p < 0 else corners[p, 0])
-        iy = cy - (sy if p < 0 else corners[p, 1])
-        qc = quad[c]
-        if gmark[c] >> 1 == q + 1:
-            hg = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
-            if dc + hg < best and _tangent(qc, gx - cx, gy - cy) and _taut(qc, ix, iy, gx - cx, gy - cy):
-                if _visible(blocked, clear, gx, gy, cx, cy, (gmark[c] & 1) == 1):
-                    best = dc + hg
-        if gfirst[c] >> 32 == q:
-            j = gfirst[c] & 0xFFFFFFFF
-            while j < gnext.shape[0] and gnext[j] == c:
-                x = gvia[j]
-                if dc + glen[j] < best and _taut(qc, ix, iy, corners[x, 0] - cx, corners[x, 1] - cy):
-                    best = dc + glen[j]
-                j += 1
-        for e in range(indptr[c], indptr[c + 1]):
-            nb = indices[e]
-            _touch(ver, dist, done, hc, nb, q)
-            if done[nb]:
-                continue
-            nd = dc + weights[e]
-            if nd < dist[nb]:
-                bx, by = corners[nb, 0], corners[nb, 1]
-                if _taut(qc, ix, iy, bx - cx, by - cy):
-                    h = _bound(lm, dg, hc, nb, gx, gy, bx, by)
-                    if h < np.inf:
-                        dist[nb] = nd
-                        pred[nb] = c
-                        if size == hk.shape[0]:
-                            hk, hv = _grow(hk, size), _grow(hv, size)
-                        size = _heap_push(hk, hv, size, nd + h, nb)
-    return best
+            done[c] = True
+            dc = dist[c]
+            cx, cy = corners[c, 0], corners[c, 1]
+            p = pred[c]
+            ix = cx - (sx if p < 0 else corners[p, 0])
+            iy = cy - (sy if p < 0 else corners[p, 1])
+            qc = quad[c]
+            if stamp[c] >= 2:
+                hg = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
+                if dc + hg < best and _tangent(qc, gx - cx, gy - cy) and _taut(qc, ix, iy, gx - cx, gy - cy):
+                    if _visible(blocked, clear, gx, gy, cx, cy, stamp[c] == 3):
+                        best = dc + hg
+            if gfirst.shape[0] and gfirst[c] >= 0:
+                j = gfirst[c]
+                while j < gnext.shape[0] and gnext[j] == c:
+                    x = gvia[j]
+                    if dc + glen[j] < best and _taut(qc, ix, iy, corners[x, 0] - cx, corners[x, 1] - cy):
+                        best = dc + glen[j]
+                    j += 1
+            for e in range(indptr[c], indptr[c + 1]):
+                nb = indices[e]
+                if done[nb]:
+                    continue
+                nd = dc + weights[e]
+                if nd < dist[nb]:
+                    bx, by = corners[nb, 0], corners[nb, 1]
+                    if _taut(qc, ix, iy, bx - cx, by - cy):
+                        h = _bound(lm, dg, hc, nb, gx, gy, bx, by)
+                        if h < np.inf:
+                            dist[nb] = nd
+                            pred[nb] = c
+                            size = _heap_push(hk, hv, size, nd + h, nb)
+        out[i] = best
+    return out
 
 
 # --- the whole graph ------------------------------------------------------------------------------
