@@ -42,6 +42,7 @@ class BenchSpec:
     eval: EvalConfig = field(default_factory=EvalConfig)
     overlays: bool = True
     profile: str = "full"
+    suite: str = "suite-v1"  # whose scenes are the default ones; explicit `scenes` win
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -166,6 +167,12 @@ def _noises() -> list[str]:
     return NOISE.names()
 
 
+def _suites() -> list[str]:
+    from ..scenes.suite import SUITES
+
+    return list(SUITES)
+
+
 def _bool(value: Any) -> bool:
     if not isinstance(value, bool):
         raise ValueError(f"must be true or false, got {value!r}")
@@ -189,6 +196,7 @@ CHECKS = {
     "scenes": _scenes, "methods": _names, "conditions": _conditions, "seeds": _seeds,
     "sensor": _choice(_sensors, "simulated sensor"), "noise": _choice(_noises, "odometry noise model"),
     "max_length_m": _max_length, "map_resolution": _resolution, "method_params": _method_params, "overlays": _bool,
+    "suite": _choice(_suites, "scene suite"),
 }
 
 
@@ -218,10 +226,11 @@ def make_spec(
     overrides: list[str] | None = None,
     max_length_m: float | None = None,
     sensor: str | None = None,
+    suite: str | None = None,
 ) -> BenchSpec:
     """The default benchmark (or the quick profile), updated from a YAML file and the arguments.
 
-    The file may hold `scenes`, `methods`, `conditions`, `seeds`, `sensor`, `noise`,
+    The file may hold `suite` (whose scenes run when `scenes` is not given), `scenes`, `methods`, `conditions`, `seeds`, `sensor`, `noise`,
     `max_length_m`, `map_resolution`, `method_params` (method -> parameters), `overlays` and an
     `eval` mapping (see `topoeval config`); command-line arguments win over the file. Every setting
     is checked here, before any work: an error names the file (or the command-line option) and the
@@ -243,7 +252,10 @@ def make_spec(
                 raise FormatError(f"{path}: eval must be a mapping of evaluation settings (see `topoeval config`)")
             eval_file = path
     profile = "quick" if quick else "full"
-    values.setdefault("scenes", list_scenes("quick" if quick else "full"))
+    if suite is not None:
+        values["suite"] = checked("suite", suite, "--suite")
+    values.setdefault("suite", "suite-v1")
+    values.setdefault("scenes", list_scenes(profile, suite=values["suite"]))
     if quick:
         values.setdefault("max_length_m", QUICK_MAX_LENGTH_M)
     for key, option, value in (("scenes", "--scene", scenes), ("methods", "--method", methods),

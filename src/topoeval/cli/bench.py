@@ -40,7 +40,9 @@ def register(app: typer.Typer) -> None:
         out_dir: Path = typer.Option(Path("results"), "--out", "-o", help="Results folder (reused: a rerun resumes)."),
         quick: bool = typer.Option(False, "--quick", help="A first look: 3 small scenes, 40 m trajectories.", metavar=FLAG),
         scene: Optional[list[str]] = typer.Option(None, "--scene", help="Scene: a suite name, KIND:SEED, a mesh or map file, carmen:LOG (a CARMEN log) or real-2d:DIR "
-                                          "(every *.log / *.log.gz in DIR). Repeatable; default: the suite."),
+                                          "(every *.log / *.log.gz in DIR). Repeatable; default: the suite's scenes."),
+        suite: Optional[str] = typer.Option(None, "--suite", help="Scene suite run when no --scene is given: suite-v1 "
+                                                                  "(default) or suite-v2 (large homes, exploration routes)."),
         method: Optional[list[str]] = typer.Option(
             None, "--method", help="Mapper name, 'module:Class', or 'graphs:DIR' (repeatable); default: all registered."),
         poses: Optional[list[str]] = typer.Option(
@@ -81,7 +83,8 @@ def register(app: typer.Typer) -> None:
         if poses:
             condition = [CONDITION_OF_POSES[p] for p in poses]
         spec = make_spec(quick=quick, scenes=scene, methods=method, conditions=condition, seeds=seed,
-                         config_file=config, overrides=set_ or [], max_length_m=max_length, sensor=sensor)
+                         config_file=config, overrides=set_ or [], max_length_m=max_length, sensor=sensor,
+                         suite=suite)
         check_output_dir(out_dir, "results folder")
         n = len(spec.cases())
         console.print(f"{len(spec.scenes)} scenes x {len(spec.methods)} methods x {len(spec.conditions)} conditions "
