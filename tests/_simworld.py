@@ -76,3 +76,19 @@ def to_world(points: np.ndarray, x: float, y: float, yaw: float, floor_z: float 
     c, s = np.cos(yaw), np.sin(yaw)
     p = np.asarray(points, dtype=np.float64)
     return np.column_stack([x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1], p[:, 2] + floor_z])
+
+
+def room_scans(n: int = 20, times=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(timestamps, ranges (n, 180), laser poses (n, 3), beam angles) of a robot crossing a 6 x 4 m
+    room (walls at x = +-3, y = +-2) with a 180-beam, 180-degree laser: exact ranges, 0.2 s apart."""
+    a = np.linspace(-np.pi / 2, np.pi / 2, 180)
+    t = 100.0 + np.arange(n) * 0.2 if times is None else np.asarray(times, dtype=float)
+    poses = np.column_stack([np.linspace(-1.5, 1.5, n), np.linspace(-0.5, 0.5, n), np.linspace(0.0, 0.4, n)])
+    ranges = np.empty((n, 180))
+    for i, (x, y, th) in enumerate(poses):
+        d = np.column_stack([np.cos(th + a), np.sin(th + a)])
+        with np.errstate(divide="ignore"):
+            tx = np.where(d[:, 0] > 0, (3 - x) / d[:, 0], (-3 - x) / d[:, 0])
+            ty = np.where(d[:, 1] > 0, (2 - y) / d[:, 1], (-2 - y) / d[:, 1])
+        ranges[i] = np.minimum(np.abs(tx), np.abs(ty))
+    return t, ranges, poses, a

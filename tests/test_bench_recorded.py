@@ -23,6 +23,8 @@ from topoeval.recorded import carmen_episode, write_carmen
 from topoeval.recorded.carmen_clock import ClockWarning
 from topoeval.sim import open_episode
 
+from _simworld import room_scans
+
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 ACES = DATA / "carmen" / "aces-corrected.log.gz"
 TOPOEVAL = shutil.which("topoeval") or str(Path(sys.executable).with_name("topoeval"))
@@ -30,16 +32,7 @@ TOPOEVAL = shutil.which("topoeval") or str(Path(sys.executable).with_name("topoe
 
 def _room_log(path, n=24, *, times=None, compress=False):
     """A robot crossing a 6 x 4 m room (walls at x = +-3, y = +-2): 180 beams over 180 degrees."""
-    a = np.linspace(-np.pi / 2, np.pi / 2, 180)
-    t = 100.0 + np.arange(n) * 0.2 if times is None else np.asarray(times, dtype=float)
-    poses = np.column_stack([np.linspace(-1.5, 1.5, n), np.linspace(-0.5, 0.5, n), np.linspace(0.0, 0.4, n)])
-    ranges = np.empty((n, 180))
-    for i, (x, y, th) in enumerate(poses):
-        d = np.column_stack([np.cos(th + a), np.sin(th + a)])
-        with np.errstate(divide="ignore"):
-            tx = np.where(d[:, 0] > 0, (3 - x) / d[:, 0], (-3 - x) / d[:, 0])
-            ty = np.where(d[:, 1] > 0, (2 - y) / d[:, 1], (-2 - y) / d[:, 1])
-        ranges[i] = np.minimum(np.abs(tx), np.abs(ty))
+    t, ranges, poses, _ = room_scans(n, times)
     return write_carmen(path, timestamps=t, ranges=ranges, laser_poses=poses, compress=compress)
 
 

@@ -10,6 +10,8 @@ from topoeval.errors import FormatError, InputError, TopoevalError
 from topoeval.maps import FREE, OCCUPIED
 from topoeval.recorded import carmen_episode, read_carmen, write_carmen
 from topoeval.recorded.carmen_clock import ClockWarning
+
+from _simworld import room_scans
 from topoeval.sim import open_episode
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -18,16 +20,7 @@ ACES = DATA / "carmen" / "aces-corrected.log.gz"
 
 def _square_room_log(n=20):
     """Scans of a 6 x 4 m room (walls at x = +-3, y = +-2) from a robot crossing it."""
-    a = np.linspace(-np.pi / 2, np.pi / 2, 180)
-    t = 100.0 + np.arange(n) * 0.2
-    poses = np.column_stack([np.linspace(-1.5, 1.5, n), np.linspace(-0.5, 0.5, n), np.linspace(0.0, 0.4, n)])
-    ranges = np.empty((n, 180))
-    for i, (x, y, th) in enumerate(poses):
-        d = np.column_stack([np.cos(th + a), np.sin(th + a)])
-        with np.errstate(divide="ignore"):
-            tx = np.where(d[:, 0] > 0, (3 - x) / d[:, 0], (-3 - x) / d[:, 0])
-            ty = np.where(d[:, 1] > 0, (2 - y) / d[:, 1], (-2 - y) / d[:, 1])
-        ranges[i] = np.minimum(np.abs(tx), np.abs(ty))
+    t, ranges, poses, a = room_scans(n)
     ranges[:, 5] = np.inf  # a beam with no return
     return t, ranges, poses, a
 

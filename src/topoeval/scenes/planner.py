@@ -160,7 +160,9 @@ def _goals(m: OccupancyMap, comp: np.ndarray, clearance: np.ndarray, rooms, rng)
             owners.append("")
         return goals, owners
     for room in rooms:
-        inside = np.flatnonzero(room.contains(xy))
+        x0, y0, x1, y1 = room.bounds  # test only the cells in the room's bounding box
+        near = np.flatnonzero((xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1))
+        inside = near[room.contains(xy[near])]
         if len(inside) == 0:
             missing.append(room.name)
             continue

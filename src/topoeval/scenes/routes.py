@@ -32,7 +32,7 @@ from scipy.sparse import csgraph
 from ..errors import InputError
 from ..maps import OccupancyMap
 from ..trajectory import Trajectory
-from .planner import (_GOAL_SPACING, _farthest_points, _grid_graph, _shortcut, _tour, clearance_map, drive,
+from .planner import (_goals, _grid_graph, _shortcut, _tour, clearance_map, drive,
                       footprint_free, truncate)
 
 MIN_LENGTH_M = 100.0
@@ -45,33 +45,6 @@ REVISIT_RADIUS_M = 1.0
 REVISIT_AFTER_M = 20.0
 _SAMPLE_M = 0.5
 _MERGE_M = 2.0
-
-
-def _goals(m: OccupancyMap, comp: np.ndarray, clearance: np.ndarray, rooms, rng) -> list[int]:
-    """Flat cell indices of the goals: per room the point farthest from obstacles, one more per 32 m²."""
-    rows, cols = np.nonzero(comp)
-    xy = m.cell_centers(rows, cols)
-    flat = rows * m.width + cols
-    cl = clearance[rows, cols]
-    if not rooms:
-        return [int(flat[k]) for k in _farthest_points(xy, int(np.argmax(cl)), _GOAL_SPACING, 200)]
-    goals, missing = [], []
-    for room in rooms:
-        x0, y0, x1, y1 = room.bounds
-        near = np.flatnonzero((xy[:, 0] >= x0) & (xy[:, 0] <= x1) & (xy[:, 1] >= y0) & (xy[:, 1] <= y1))
-        inside = near[room.contains(xy[near])]
-        if len(inside) == 0:
-            missing.append(room.name)
-            continue
-        best = cl[inside].max()
-        top = inside[cl[inside] >= 0.9 * best]
-        first = int(top[rng.integers(len(top))])
-        n_extra = int(room.area // (_GOAL_SPACING**2 * 2))
-        local = _farthest_points(xy[inside], int(np.flatnonzero(inside == first)[0]), _GOAL_SPACING, 1 + n_extra)
-        goals += [int(flat[inside[k]]) for k in local]
-    if missing:
-        raise InputError(f"no room for the robot to reach in: {', '.join(missing)}")
-    return goals
 
 
 def _coarse_distances(comp: np.ndarray, clearance: np.ndarray, res: float, goal_rc: np.ndarray) -> np.ndarray:
@@ -170,7 +143,7 @@ def exploration_path(m: OccupancyMap, rooms=(), *, seed: int = 0, robot_radius: 
     if n == 0:
         raise InputError(f"no free space wide enough for a robot of radius {robot_radius} m")
     comp = labels == (1 + int(np.argmax(np.bincount(labels.ravel())[1:])))
-    goals = np.asarray(_goals(m, comp, clearance, rooms, rng))
+    goals = np.asarray(_goals(m, comp, clearance, rooms, rng)[0])
     _, first = np.unique(goals, return_index=True)
     goals = goals[np.sort(first)]
     graph, cells, idx = _grid_graph(comp, clearance, m.resolution)
