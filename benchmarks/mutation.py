@@ -4,6 +4,7 @@
     python benchmarks/mutation.py --group core    # graph.py, maps.py, trajectory.py, graphio readers
     python benchmarks/mutation.py --group metrics # metrics/
     python benchmarks/mutation.py --keep 'topoeval.graph.*'   # rerun some mutants in the last copy
+    python benchmarks/mutation.py --group metrics --sample 300 --seed 1   # a uniform random sample
 
 The run happens in a scratch copy of src/, tests/ and pyproject.toml (default under the system's
 temporary folder), so the checkout is never mutated. In that copy numba's decorators are stripped:
@@ -16,7 +17,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
+import random
 import re
 import shutil
 import subprocess
@@ -25,6 +28,7 @@ import tempfile
 import time
 import tomllib
 from collections import Counter, defaultdict
+from fnmatch import fnmatch
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -76,12 +80,38 @@ def module_of(name: str) -> str:
     return re.split(r"\.x[_ǁ]", name, maxsplit=1)[0]
 
 
-def summarise(results: str, equivalent: dict[str, str]) -> dict:
-    per: dict[str, Counter] = defaultdict(Counter)
-    survivors = []
+def parse_results(results: str) -> dict[str, str]:
+    """Mutant name -> status, from `mutmut results --all true`."""
+    out = {}
     for line in results.splitlines():
         name, _, status = line.strip().rpartition(": ")
-        if not name.startswith("topoeval."):
+        if name.startswith("topoeval."):
+            out[name] = status
+    return out
+
+
+def draw_sample(names: list[str], n: int, seed: int, patterns: list[str], exclude: set[str]) -> list[str]:
+    """`n` mutant names drawn uniformly without replacement from those matching `patterns` (all when
+    none) and not in `exclude`; the same names, seed and n give the same sample."""
+    frame = sorted(x for x in names if x not in exclude and (not patterns or any(fnmatch(x, p) for p in patterns)))
+    return sorted(random.Random(seed).sample(frame, min(n, len(frame))))
+
+
+def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score interval (95% by default) for k successes in n trials."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def summarise(results: str, equivalent: dict[str, str], only: set[str] | None = None) -> dict:
+    per: dict[str, Counter] = defaultdict(Counter)
+    survivors = []
+    for name, status in parse_results(results).items():
+        if only is not None and name not in only:
             continue
         mod = module_of(name)
         if name in equivalent:
@@ -109,6 +139,8 @@ def report(summary: dict, seconds: float | None) -> None:
     rate = 100.0 * total["killed"] / tested if tested else 100.0
     print(f"{'all':38} {sum(total.values()):8d} {total['equivalent']:6d} {total['killed']:7d} {total['alive']:6d} "
           f"{rate:8.1f}%")
+    lo, hi = wilson(total["killed"], tested)
+    print(f"kill rate 95% interval (Wilson): {100 * lo:.1f}% to {100 * hi:.1f}%")
     if seconds is not None:
         print(f"run time {seconds:.0f} s")
 
@@ -121,11 +153,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--keep", action="store_true", help="reuse the last copy and its results (rerun survivors)")
     ap.add_argument("--report-only", action="store_true", help="only summarise the last run's results")
+    ap.add_argument("--sample", type=int, metavar="N",
+                    help="run N mutants drawn uniformly at random (from those matching the names given, if any)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
+    ap.add_argument("--exclude", type=Path, metavar="FILE",
+                    help="with --sample: leave the mutant names in FILE (one a line) out of the draw")
     args = ap.parse_args(argv)
     work = args.workdir.resolve()
     mutmut = [sys.executable, "-m", "mutmut"]
     env = dict(os.environ, NUMBA_DISABLE_JIT="1", HYPOTHESIS_PROFILE="ci")
+
+    def results() -> str:
+        return subprocess.run([*mutmut, "results", "--all", "true"], cwd=work, env=env, capture_output=True,
+                              text=True, check=True).stdout
+
     seconds = None
+    names = list(args.mutants)
+    sample_file = work / "sample.txt"
     if not args.report_only:
         if not args.keep:
             prepare(work, args.group)
@@ -134,12 +178,24 @@ def main(argv: list[str] | None = None) -> int:
             shutil.copytree(ROOT / "tests", work / "tests", ignore=ignore, dirs_exist_ok=True)
             shutil.copytree(ROOT / "tests", work / "mutants" / "tests", ignore=ignore, dirs_exist_ok=True)
         t0 = time.perf_counter()
-        subprocess.run([*mutmut, "run", "--max-children", str(args.jobs), *args.mutants], cwd=work, env=env,
-                       check=False)
+        if args.sample is not None:
+            if not parse_results(results()):
+                # make the mutants and map the tests; the name matches nothing, so no mutant runs yet
+                subprocess.run([*mutmut, "run", "--max-children", str(args.jobs), "none.x_none__mutmut_0"],
+                               cwd=work, env=env, check=False, capture_output=True)
+            exclude = set(args.exclude.read_text(encoding="utf-8").split()) if args.exclude else set()
+            names = draw_sample(list(parse_results(results())), args.sample, args.seed, names, exclude)
+            sample_file.write_text("".join(f"{x}\n" for x in names), encoding="utf-8")
+            print(f"{len(names)} mutants drawn (seed {args.seed}): {sample_file}")
+        if names or args.sample is None:
+            subprocess.run([*mutmut, "run", "--max-children", str(args.jobs), *names], cwd=work, env=env,
+                           check=False)
         seconds = time.perf_counter() - t0
-    out = subprocess.run([*mutmut, "results", "--all", "true"], cwd=work, env=env, capture_output=True, text=True,
-                         check=True).stdout
-    summary = summarise(out, equivalent_mutants())
+    out = results()
+    only = None
+    if args.sample is not None and sample_file.exists():  # with --report-only: the last sample's table
+        only = set(sample_file.read_text(encoding="utf-8").split())
+    summary = summarise(out, equivalent_mutants(), only)
     (work / "summary.json").write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
     report(summary, seconds)
     print(f"{len(summary['survivors'])} surviving mutants: {work / 'summary.json'}; "

@@ -735,3 +735,291 @@ def test_long_reader_errors_are_shortened(tmp_path):
     assert _short(ValueError("a  b\n c")) == "a b c"
     assert _short(ValueError("x" * 200)) == "x" * 200
     assert _short(ValueError("x" * 201)) == "x" * 197 + "..."
+
+
+# --- survivors of the mutation run: exact cases for each ----------------------------------------
+def test_map_grid_is_a_read_only_uint8_array():
+    m = OccupancyMap([[0, 1], [2, 0]], 1.0)  # a list of ints
+    assert isinstance(m.grid, np.ndarray) and m.grid.dtype == np.uint8 and not m.grid.flags.writeable
+    assert OccupancyMap(np.array([[0, 2]], np.int64), 1.0).grid.dtype == np.uint8
+
+
+def test_extent_of_a_map_turned_by_45_degrees():
+    # W = 2, H = 3, res 1, yaw 45 deg: corner (u, v) -> ((u - v) h, (u + v) h), h = sqrt(1/2):
+    # (0, 0) -> (0, 0); (2, 0) -> (2h, 2h); (0, 3) -> (-3h, 3h); (2, 3) -> (-h, 5h)
+    m = OccupancyMap(np.zeros((3, 2)), 1.0, (0.0, 0.0, math.pi / 4))
+    assert np.allclose(m.extent(), (-3 * H, 2 * H, 0.0, 5 * H), rtol=0, atol=1e-12)
+
+
+def test_world_and_cell_frames_turned_by_60_degrees_and_by_1_radian():
+    c, s = 0.5, math.sqrt(3) / 2
+    m = OccupancyMap(np.zeros((4, 4)), 0.5, (1.0, 2.0, math.pi / 3))
+    # world offset (2, 0) from the origin, turned back by 60 deg: (2c, -2s), / 0.5 cells
+    assert np.allclose(m.world_to_cell_continuous(np.array([[3.0, 2.0], [1.0, 4.0]])),
+                       [[4 * c, -4 * s], [4 * s, 4 * c]], rtol=0, atol=1e-12)
+    # cell (2, 0) is 1 m along the map's u axis, (0, 2) 1 m along its v axis
+    assert np.allclose(m.cell_to_world_continuous(np.array([[2.0, 0.0], [0.0, 2.0]])),
+                       [[1 + c, 2 + s], [1 - s, 2 + c]], rtol=0, atol=1e-12)
+    # a single point (shape (2,)) stays a single point
+    assert np.allclose(m.world_to_cell_continuous(np.array([3.0, 2.0])), [4 * c, -4 * s], rtol=0, atol=1e-12)
+    assert np.allclose(m.cell_to_world_continuous(np.array([2.0, 0.0])), [1 + c, 2 + s], rtol=0, atol=1e-12)
+    # a yaw of exactly 1 rad is a rotation like any other
+    m1 = OccupancyMap(np.zeros((4, 4)), 1.0, (0.0, 0.0, 1.0))
+    assert np.allclose(m1.cell_to_world_continuous(np.array([[1.0, 0.0]])), [[math.cos(1), math.sin(1)]],
+                       rtol=0, atol=1e-12)
+    assert np.allclose(m1.world_to_cell_continuous(np.array([[math.cos(1), math.sin(1)]])), [[1.0, 0.0]],
+                       rtol=0, atol=1e-12)
+
+
+def test_cell_centre_of_one_cell_given_as_scalars():
+    m = OccupancyMap(np.zeros((3, 3)), 0.5, (1.0, 2.0, 0.0))
+    assert m.cell_centers(1, 2).tolist() == [1.0 + 2.5 * 0.5, 2.0 + 1.5 * 0.5]
+
+
+def test_map_files_that_are_folders_or_not_utf8(tmp_path):
+    (tmp_path / "d.yaml").mkdir()
+    with pytest.raises(TopoevalError, match=exact(f"{tmp_path / 'd.yaml'}: is a directory, expected a map file")):
+        load_map(tmp_path / "d.yaml")
+    (tmp_path / "img").mkdir()
+    (tmp_path / "m.yaml").write_text("image: img\nresolution: 1\n")
+    with pytest.raises(TopoevalError, match=exact(f"{tmp_path / 'img'}: is a directory, expected a map image")):
+        load_map(tmp_path / "m.yaml")
+    (tmp_path / "bad.yaml").write_bytes(b"image: m.pgm\nresolution: \xff\n")
+    with pytest.raises(TopoevalError, match=exact(f"{tmp_path / 'bad.yaml'}: map YAML is not UTF-8 text")):
+        load_map(tmp_path / "bad.yaml")
+
+
+def test_image_header_too_large_and_unreadable_image(tmp_path):
+    # 8001 x 8001 = 64,016,001 cells, over the limit, though neither side is
+    (tmp_path / "big.pgm").write_bytes(b"P5 8001 8001 255\n")
+    with pytest.raises(FormatError, match=exact(f"{tmp_path / 'big.pgm'}: image of 8001 x 8001 pixels is larger "
+                                                "than the 64,000,000 cells a map may have")):
+        load_map(tmp_path / "big.pgm", resolution=1.0)
+    (tmp_path / "junk.png").write_bytes(b"not an image at all")
+    (tmp_path / "j.yaml").write_text("image: junk.png\nresolution: 1\n")
+    with pytest.raises(FormatError, match="^" + re.escape(f"{tmp_path / 'junk.png'}: not a readable image (cannot "
+                                                          "identify image file ")):
+        load_map(tmp_path / "j.yaml")
+
+
+def test_16_bit_images_big_endian_32_bit_and_rounding(tmp_path):
+    # 65407 * 255 / 65535 = 254.502 -> 255; 32768 -> 127.502 -> 128
+    Image.fromarray(np.array([[0, 32768, 65407, 65535]], ">u2")).save(tmp_path / "be.tif")
+    assert Image.open(tmp_path / "be.tif").mode == "I;16B"
+    assert maps._read_image(tmp_path / "be.tif").tolist() == [[0, 128, 255, 255]]
+    Image.fromarray(np.array([[65535, 0]], np.int32)).save(tmp_path / "i.tif")
+    assert maps._read_image(tmp_path / "i.tif").tolist() == [[255, 0]]
+    Image.fromarray(np.array([[65536, 0]], np.int32)).save(tmp_path / "i2.tif")
+    with pytest.raises(FormatError, match=exact(f"{tmp_path / 'i2.tif'}: grey levels outside 0..65535; a map image "
+                                                "has 8 or 16 bits per pixel")):
+        maps._read_image(tmp_path / "i2.tif")
+
+
+def test_palette_image_is_read_by_luma(tmp_path):
+    # a palette colour (255, 0, 0): Pillow's grey conversion L = 299 R / 1000 = 76 (not the mean, 85)
+    img = Image.new("P", (2, 1))
+    img.putpalette([255, 0, 0, 0, 0, 255] + [0] * 762)
+    img.putpixel((1, 0), 1)
+    img.save(tmp_path / "p.png")
+    assert maps._read_image(tmp_path / "p.png").tolist() == [[76, 29]]  # blue: 114 * 255 / 1000 = 29
+
+
+def test_raw_free_threshold_is_exact_for_fractional_levels():
+    # raw percent 19.7 is above 0.196 * 100 = 19.6: not free, and below 65: unknown
+    assert grid_from_image(np.array([[19.7, 19.6]]), mode="raw").tolist() == [[UNKNOWN, FREE]]
+
+
+def test_plain_image_takes_the_given_origin_and_names_its_source(tmp_path):
+    Image.fromarray(np.array([[254, 0]], np.uint8)).save(tmp_path / "a.png")
+    m = load_map(tmp_path / "a.png", resolution=0.5, origin=(1.0, -2.0, 0.25))
+    assert m.origin == (1.0, -2.0, 0.25) and m.source == str(tmp_path / "a.png")
+    y = write_yaml(tmp_path, [[254]], ["resolution: 1"])
+    assert load_map(y).source == str(y)
+
+
+@pytest.mark.parametrize("lines, message", [
+    (["resolution: 0"], "resolution must be positive, got 0"),
+    (["resolution: 1000.5"], "resolution 1000.5 m per cell is outside 0.0001..1000"),
+    (["resolution: 1", "origin: [10000000.5, 0, 0]"],
+     "origin must be [x, y, yaw] of finite numbers (metres, radians), got [10000000.5, 0, 0]"),
+    (["resolution: 1", "occupied_thresh: 1.5"], "need 0 <= free_thresh <= occupied_thresh <= 1, got 0.196, 1.5"),
+])
+def test_map_yaml_bounds_are_exact(tmp_path, lines, message):
+    y = write_yaml(tmp_path, [[254]], lines)
+    with pytest.raises(FormatError, match=exact(f"{y}: {message}")):
+        load_map(y)
+
+
+def test_map_yaml_bounds_themselves_are_allowed(tmp_path):
+    y = write_yaml(tmp_path, [[254, 0, 128]], ["resolution: 1000", "origin: [10000000, -10000000, 0]",
+                                               "free_thresh: 0", "occupied_thresh: 1"])
+    m = load_map(y)
+    assert m.resolution == 1000.0 and m.origin == (1e7, -1e7, 0.0)
+    # p = 0, 1, 0.498: none below 0 or above 1, so all unknown
+    assert m.grid.tolist() == [[UNKNOWN, UNKNOWN, UNKNOWN]]
+
+
+def test_quat_to_yaw_of_a_pitch_is_zero():
+    # a rotation about y alone (q = (0, 0.6, 0, 0.8)) has no yaw
+    assert quat_to_yaw(np.array([0.0, 0.6, 0.0, 0.8])) == 0.0
+
+
+def test_from_planar_default_source_is_empty():
+    assert Trajectory.from_planar([0.0], [[0.0, 0.0, 0.0]]).source == ""
+
+
+def test_slerp_of_one_rotation_with_a_dot_product_rounded_above_one():
+    q = yaw_to_quat(np.array([0.014984994998332777, 0.014984994998332777]))
+    tr = Trajectory(np.array([0.0, 1.0]), np.array([[0.0, 0, 0], [2.0, 0, 0]]), q)
+    assert float(np.sum(tr.quaternions[0] * tr.quaternions[1])) > 1.0  # the case under test
+    pos, quat = tr.poses_at([0.5])
+    assert pos.tolist() == [[1.0, 0.0, 0.0]]
+    assert np.allclose(quat, tr.quaternions[:1], rtol=0, atol=1e-15)
+
+
+def test_poses_at_with_half_second_steps_and_the_gap_to_the_nearest():
+    tr = Trajectory(np.array([1.0, 1.5, 3.0]), np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]]),
+                    yaw_to_quat(np.zeros(3)))
+    assert tr.poses_at([1.25])[0].tolist() == [[0.5, 0.0, 0.0]]  # halfway through a 0.5 s step
+    # 1.54 is 0.04 s from the pose at 1.5 and 1.46 s from the one at 3
+    assert tr.poses_at([1.54], interpolate=False)[0].tolist() == [[1.0, 0.0, 0.0]]
+
+
+def test_trajectory_file_errors_name_the_file(tmp_path):
+    with pytest.raises(TopoevalError, match=exact(f"{tmp_path / 'no.txt'}: trajectory file not found")):
+        read_tum(tmp_path / "no.txt")
+
+
+def test_graph_from_networkx_position_padding_and_long_pos():
+    g = nx.Graph()
+    g.add_node("a", position=[1.0, 2.0])
+    g.add_node("b", pos=(1.0, 2.0, 3.0, 9.0))
+    t = TopoGraph.from_networkx(g)
+    assert t.positions.tolist() == [[1.0, 2.0, 0.0], [1.0, 2.0, 3.0]]
+
+
+def test_native_vertex_attributes_are_read(tmp_path):
+    doc = {"format": "topoeval-graph", "version": 1, "frame": "estimate",
+           "vertices": [{"id": "a", "position": [0, 0], "attributes": {"room": 3}}, {"id": "b", "position": [1, 0]}],
+           "edges": []}
+    (tmp_path / "g.json").write_text(json.dumps(doc))
+    assert load_graph(tmp_path / "g.json").vertex_attrs == ({"room": 3}, {})
+
+
+def test_json_errors_name_the_cause(tmp_path):
+    (tmp_path / "u.json").write_bytes(b'{"a": "\xff"}')
+    with pytest.raises(FormatError, match=exact(f"{tmp_path / 'u.json'}: not a JSON text (UnicodeDecodeError)")):
+        load_graph(tmp_path / "u.json", format="topoeval")
+    (tmp_path / "n.json").write_text('{"a": ' + "7" * 5000 + "}")
+    with pytest.raises(FormatError, match="^" + re.escape(f"{tmp_path / 'n.json'}: malformed JSON: a number is too "
+                                                          "long (Exceeds the limit (") +
+                       r"\d+ digits\) for integer string conversion[^;]*\)$"):
+        load_graph(tmp_path / "n.json", format="topoeval")
+
+
+def test_registering_a_format_and_declaring_its_reader(tmp_path, monkeypatch):
+    from topoeval import graphio
+    from topoeval.graphio import GraphFormat, readers
+    from topoeval.graphio.readers import ReaderInfo, read_trajectory
+
+    monkeypatch.setattr(graphio, "_REGISTRY", dict(graphio.formats()))
+    monkeypatch.setattr(readers, "_INFO", dict(readers._INFO))
+    loaded = TopoGraph.from_lists([("a", (1.0, 2.0))])
+    fmt = graphio.register(GraphFormat(name="test-fmt", description="a test", kind="file",
+                                       sniff=lambda head: False, load=lambda path, **kw: loaded))
+    assert graphio.formats()["test-fmt"] is fmt
+    seen = {}
+    info = readers.declare(ReaderInfo(format="test-fmt", options=("level",),
+                                      read_trajectory=lambda path, **kw: seen.update(kw) or "trajectory",
+                                      trajectory_options=("agent",)))
+    assert readers.reader_info("test-fmt") is info
+    (tmp_path / "f.bin").write_bytes(b"x")
+    assert load_graph(tmp_path / "f.bin", format="test-fmt", level=2) is loaded
+    # the trajectory reader takes its own options, not the graph reader's
+    assert read_trajectory(tmp_path / "f.bin", "test-fmt", agent="a") == "trajectory" and seen == {"agent": "a"}
+    with pytest.raises(TopoevalError, match="level"):
+        read_trajectory(tmp_path / "f.bin", "test-fmt", level=2)
+
+
+def test_trajectory_of_a_detected_format_without_one(tmp_path):
+    from topoeval.graphio.readers import read_trajectory
+
+    save_graph(TopoGraph.from_lists([("a", (0.0, 0.0))]), tmp_path / "g.json")
+    with pytest.raises(TopoevalError, match=exact(f"{tmp_path / 'g.json'}: a topoeval file holds no trajectory "
+                                                  "(formats with one: hydra, ros-bag)")):
+        read_trajectory(tmp_path / "g.json")
+
+
+def test_folder_of_no_known_format(tmp_path):
+    from topoeval.graphio.readers import detect_folder
+
+    with pytest.raises(FormatError, match=exact(f"{tmp_path}: a folder holding no graph of a known format "
+                                                "(folder formats: prism, ros-bag)")):
+        detect_folder(tmp_path)
+
+
+def test_csv_reader_messages_signed_ids_and_crlf_cells(tmp_path):
+    from topoeval.graphio.csvgraph import load_csv
+
+    with pytest.raises(TopoevalError, match=exact(f"{tmp_path / 'no_nodes.csv'}: nodes table not found")):
+        load_csv(tmp_path / "no_nodes.csv")
+    (tmp_path / "e_nodes.csv").write_text("u,v,weight\n1,2,0.5\n")
+    with pytest.raises(TopoevalError, match=exact(f"{tmp_path / 'e_nodes.csv'}: this is an edges table (u, v); "
+                                                  "pass the nodes table (id, x, y) instead")):
+        load_csv(tmp_path / "e_nodes.csv")
+    (tmp_path / "a_nodes.csv").write_text("id,x,y\n1,0,0\n")
+    with pytest.raises(TopoevalError, match=exact(f"{tmp_path / 'a_edges.csv'}: edges table not found")):
+        load_csv(tmp_path / "a_nodes.csv")
+    (tmp_path / "t_nodes.csv").write_text("id,x,y,t\n1,0,0,abc\n")
+    (tmp_path / "t_edges.csv").write_text("u,v\n")
+    with pytest.raises(FormatError, match=exact(f"{tmp_path / 't_nodes.csv'}:2: t is not a number: 'abc'")):
+        load_csv(tmp_path / "t_nodes.csv")
+    # signed integer ids are ints; an id starting with a letter keeps every id text
+    (tmp_path / "s_nodes.csv").write_text("id,x,y\n-1,0,0\n+2,1,0\n")
+    (tmp_path / "s_edges.csv").write_text("u,v\n-1,+2\n")
+    g = load_csv(tmp_path / "s_nodes.csv")
+    assert g.ids == (-1, 2) and g.edges.tolist() == [[0, 1]]
+    (tmp_path / "x_nodes.csv").write_text("id,x,y\nX1,0,0\n")
+    (tmp_path / "x_edges.csv").write_text("u,v\n")
+    assert load_csv(tmp_path / "x_nodes.csv").ids == ("X1",)
+    # a quoted cell keeps its line break as written (the file is read with newline="")
+    (tmp_path / "q_nodes.csv").write_bytes(b'id,x,y,note\r\n1,0,0,"a\r\nb"\r\n')
+    (tmp_path / "q_edges.csv").write_text("u,v\n")
+    assert load_csv(tmp_path / "q_nodes.csv").vertex_attrs == ({"note": "a\r\nb"},)
+    # a cell over the csv module's field limit
+    (tmp_path / "l_nodes.csv").write_text("id,x,y,note\n1,0,0," + "z" * 200_000 + "\n")
+    (tmp_path / "l_edges.csv").write_text("u,v\n")
+    with pytest.raises(FormatError, match=exact(f"{tmp_path / 'l_nodes.csv'}:2: malformed CSV (field larger than "
+                                                "field limit (131072))")):
+        load_csv(tmp_path / "l_nodes.csv")
+
+
+def test_csv_writer_columns_and_cells_exactly(tmp_path):
+    from topoeval.graphio.csvgraph import save_csv
+
+    g = TopoGraph.from_lists(
+        [{"id": "a", "position": (0.0, 0.0), "attributes": {"id": "A", "x": 9, "y": 9, "z": 9, "t": 9,
+                                                           "tags": {"k": 1}, "s": {5}}},
+         {"id": "b", "position": (1.0, 0.0)}, {"id": "c", "position": (2.0, 0.0)}],
+        [("a", "b"), ("b", "c")])
+    g = g.replace(edge_attrs=({"u": 1, "v": 2, "weight": 3, "kind": "door"}, {}))
+    save_csv(g, tmp_path / "g_nodes.csv")
+    assert (tmp_path / "g_nodes.csv").read_bytes() == (
+        b'id,x,y,z,s,tags\na,0.0,0.0,0.0,"""{5}""","{""k"": 1}"\nb,1.0,0.0,0.0,,\nc,2.0,0.0,0.0,,\n')
+    assert (tmp_path / "g_edges.csv").read_bytes() == b"u,v,kind\na,b,door\nb,c,\n"
+
+
+def test_graphml_folder_multigraph_and_foreign_elements(tmp_path):
+    (tmp_path / "d.graphml").mkdir()
+    with pytest.raises(TopoevalError, match=exact(f"{tmp_path / 'd.graphml'}: is a directory, expected a graph file")):
+        load_graph(tmp_path / "d.graphml", format="graphml")
+    ns = 'xmlns="http://graphml.graphdrawing.org/xmlns"'
+    keys = '<key id="x" for="node" attr.name="x" attr.type="double"/><key id="y" for="node" attr.name="y" ' \
+           'attr.type="double"/>'
+    nodes = '<node id="a"><data key="x">0</data><data key="y">0</data></node>' \
+            '<node id="b"><data key="x">3</data><data key="y">4</data></node>'
+    (tmp_path / "m.graphml").write_text(f'<graphml {ns}>{keys}<graph edgedefault="undirected">{nodes}'
+                                        '<edge source="a" target="b"/><edge source="a" target="b"/></graph>'
+                                        '<extra xmlns=""/></graphml>')
+    g = load_graph(tmp_path / "m.graphml")
+    assert g.ids == ("a", "b") and g.edges.tolist() == [[0, 1]]
