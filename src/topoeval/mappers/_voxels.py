@@ -57,6 +57,18 @@ def _integrate3(logodds, mark, frame_id, o, ends, hit, l_hit, l_miss, l_min, l_m
                 tmz += tdz
 
 
+@numba.njit(cache=True, nogil=True)
+def _first_per_voxel(lin, hit, stamp, frame_id):  # pragma: no cover - compiled
+    """Mask of the first return in each end voxel (code `lin` >= -1), else of its first free end."""
+    keep = np.zeros(lin.shape[0], np.bool_)
+    for want in (True, False):
+        for k in range(lin.shape[0]):
+            if hit[k] == want and stamp[lin[k] + 1] != frame_id:
+                stamp[lin[k] + 1] = frame_id
+                keep[k] = True
+    return keep
+
+
 class GrowingVoxels:
     """Log-odds voxels, (ny, nx, nz) float32, over heights [z0, z0 + nz * voxel); unobserved voxels are 0."""
 
@@ -70,6 +82,7 @@ class GrowingVoxels:
         self.offset = np.zeros(2, np.int64)  # world (row, col) of voxel (0, 0, .)
         self.logodds = np.zeros((0, 0, self.nz), np.float32)
         self.mark = np.zeros((0, 0, self.nz), np.int32)
+        self._stamp = np.zeros(0, np.int32)  # frame that last claimed each end-voxel code
         self.frames = 0
 
     @property
@@ -117,12 +130,14 @@ class GrowingVoxels:
         # one ray per end voxel: a return wins over a free end
         key = np.floor(v).astype(np.int64)
         lin = (key[:, 1] * self.shape[1] + key[:, 0]) * (self.nz + 2) + np.clip(key[:, 2], -1, self.nz)
-        order = np.lexsort((~np.asarray(hit, bool), lin))
-        ls = lin[order]
-        lead = np.ones(len(ls), bool)
-        lead[1:] = ls[1:] != ls[:-1]
-        sel = order[lead]
+        hit = np.ascontiguousarray(np.asarray(hit, bool))
+        size = self.shape[0] * self.shape[1] * (self.nz + 2) + 1
+        if len(lin) and (lin.min() < -1 or lin.max() >= size - 1):
+            raise AssertionError("an end voxel lies outside the grown map")  # _fit keeps a margin: cannot happen
+        if len(self._stamp) != size:
+            self._stamp = np.zeros(size, np.int32)
         self.frames += 1
+        sel = np.flatnonzero(_first_per_voxel(lin, hit, self._stamp, np.int32(self.frames)))
         _integrate3(self.logodds, self.mark, np.int32(self.frames), self.to_voxels(np.asarray(origin)[None])[0],
-                    np.ascontiguousarray(v[sel]), np.ascontiguousarray(np.asarray(hit, bool)[sel]),
+                    np.ascontiguousarray(v[sel]), np.ascontiguousarray(hit[sel]),
                     self.l_hit, self.l_miss, self.l_min, self.l_max)

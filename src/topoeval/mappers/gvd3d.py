@@ -84,21 +84,27 @@ _FORWARD = np.array([o for o in _OFFS.tolist() if tuple(o) > (0, 0, 0)], np.int6
 
 
 @numba.njit(cache=True, nogil=True)
-def _gvd(free, dist, fi, fj, fk, dmin, dmax, cos_thr, min_basis, offs):  # pragma: no cover - compiled
-    """GVD voxels: free, clearance in [dmin, dmax] voxels, >= min_basis distinct nearest-obstacle directions."""
+def _gvd(free, fi, fj, fk, dmin, dmax, cos_thr, min_basis, offs):  # pragma: no cover - compiled
+    """GVD voxels: free, clearance in [dmin, dmax] voxels, >= min_basis distinct nearest-obstacle directions.
+
+    fi, fj, fk: the feature transform (index of each voxel's nearest obstacle); the clearance is the
+    distance to it, compared in single precision.
+    """
     ny, nx, nz = free.shape
     out = np.zeros(free.shape, np.bool_)
     basis = np.empty((4, 3))
     for i in range(ny):
         for j in range(nx):
             for k in range(nz):
-                d = dist[i, j, k]
-                if not free[i, j, k] or d < dmin or d > dmax:
+                if not free[i, j, k]:
                     continue
                 v0 = fi[i, j, k] - i
                 v1 = fj[i, j, k] - j
                 v2 = fk[i, j, k] - k
-                nrm = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+                nrm = math.sqrt(float(v0 * v0 + v1 * v1 + v2 * v2))
+                d = np.float32(nrm)
+                if d < dmin or d > dmax:
+                    continue
                 basis[0, 0], basis[0, 1], basis[0, 2] = v0 / nrm, v1 / nrm, v2 / nrm
                 count = 1
                 for o in range(offs.shape[0]):
@@ -125,6 +131,29 @@ def _gvd(free, dist, fi, fj, fk, dmin, dmax, cos_thr, min_basis, offs):  # pragm
                 if count >= min_basis:
                     out[i, j, k] = True
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _bin_links(shape, gi, gj, gk, code, inner, ncode, fwd):  # pragma: no cover - compiled
+    """Codes a * ncode + b (a < b) of bins whose GVD voxels touch, at least one of the two an inner bin."""
+    ny, nx, nz = shape[0], shape[1], shape[2]
+    lab = np.full((ny, nx, nz), -1, np.int64)
+    for n in range(gi.shape[0]):
+        lab[gi[n], gj[n], gk[n]] = n
+    out = np.empty(gi.shape[0] * fwd.shape[0], np.int64)
+    m = 0
+    for n in range(gi.shape[0]):
+        for o in range(fwd.shape[0]):
+            a, b, c = gi[n] + fwd[o, 0], gj[n] + fwd[o, 1], gk[n] + fwd[o, 2]
+            if a < 0 or b < 0 or c < 0 or a >= ny or b >= nx or c >= nz:
+                continue
+            q = lab[a, b, c]
+            if q < 0 or code[q] == code[n] or not (inner[n] or inner[q]):
+                continue
+            u, v = min(code[n], code[q]), max(code[n], code[q])
+            out[m] = u * ncode + v
+            m += 1
+    return out[:m]
 
 
 def _sensor_height(points: np.ndarray, given: float | None) -> float:
@@ -202,10 +231,9 @@ class Gvd3dMapper(Mapper):
         free = L < p.free_threshold
         if not occ.any():
             return
-        dist, (fi, fj, fk) = ndi.distance_transform_edt(~occ, return_indices=True)
+        fi, fj, fk = ndi.distance_transform_edt(~occ, return_distances=False, return_indices=True)
         cos_thr = math.cos(math.radians(p.basis_angle))
-        gvd = _gvd(free, dist.astype(np.float32), fi.astype(np.int32), fj.astype(np.int32), fk.astype(np.int32),
-                   p.min_clearance / p.voxel, p.max_clearance / p.voxel, cos_thr, p.min_basis, _OFFS)
+        gvd = _gvd(free, fi, fj, fk, p.min_clearance / p.voxel, p.max_clearance / p.voxel, cos_thr, p.min_basis, _OFFS)
         gi, gj, gk = np.nonzero(gvd)
         # bins of the place grid (world-aligned, so keys are stable between updates)
         centres = vox.centres(gi + i0, gj + j0, gk)
@@ -222,7 +250,8 @@ class Gvd3dMapper(Mapper):
             self._graph = None
             return
         inner = (keys[:, 0] > bx[0]) & (keys[:, 0] < bx[1]) & (keys[:, 1] > by[0]) & (keys[:, 1] < by[1])
-        clear = dist[gi, gj, gk] * p.voxel
+        clear = np.sqrt(((fi[gi, gj, gk] - gi) ** 2 + (fj[gi, gj, gk] - gj) ** 2
+                         + (fk[gi, gj, gk] - gk) ** 2).astype(np.float64)) * p.voxel
         # one place per inner bin: its voxel of largest clearance
         sel = np.flatnonzero(inner)
         if len(sel):
@@ -240,22 +269,16 @@ class Gvd3dMapper(Mapper):
                 self._columns.setdefault(key[:2], set()).add(key)
                 self.adj.setdefault(key, set())
         # edges: GVD voxels touching across two bins link the bins' places
-        lab = np.full(gvd.shape, -1, np.int64)
-        lab[gi, gj, gk] = np.arange(len(gi))
-        pairs = []
-        for o in _FORWARD:
-            a = (gi + o[0], gj + o[1], gk + o[2])
-            ok = (a[0] >= 0) & (a[1] >= 0) & (a[2] >= 0) & (a[0] < gvd.shape[0]) & (a[1] < gvd.shape[1]) & (a[2] < gvd.shape[2])
-            src = np.flatnonzero(ok)
-            dst = lab[a[0][ok], a[1][ok], a[2][ok]]
-            m = dst >= 0
-            pairs.append(np.column_stack([src[m], dst[m]]))
-        pv = np.vstack(pairs) if pairs else np.zeros((0, 2), np.int64)
-        ka, kb = keys[pv[:, 0]], keys[pv[:, 1]]
-        diff = np.any(ka != kb, axis=1) & (inner[pv[:, 0]] | inner[pv[:, 1]])
-        kp = np.unique(np.hstack([ka[diff], kb[diff]]), axis=0) if diff.any() else np.zeros((0, 6), np.int64)
-        for row in kp.tolist():
-            a, b = tuple(row[:3]), tuple(row[3:])
+        kmin = keys.min(axis=0)
+        span = keys.max(axis=0) - kmin + 1
+        code = ((keys[:, 0] - kmin[0]) * span[1] + (keys[:, 1] - kmin[1])) * span[2] + (keys[:, 2] - kmin[2])
+        ncode = int(span[0] * span[1] * span[2])
+        links = np.unique(_bin_links(np.array(gvd.shape, np.int64), gi, gj, gk, code, inner, ncode, _FORWARD))
+        ends = np.concatenate([links // ncode, links % ncode])
+        rest, kz = np.divmod(ends, span[2])
+        kx, ky = np.divmod(rest, span[1])
+        ka = np.column_stack([kx + kmin[0], ky + kmin[1], kz + kmin[2]]).tolist()
+        for a, b in zip(map(tuple, ka[:len(links)]), map(tuple, ka[len(links):])):
             if a in self.places and b in self.places:
                 self.adj[a].add(b)
                 self.adj[b].add(a)

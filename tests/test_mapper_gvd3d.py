@@ -1,0 +1,136 @@
+"""gvd3d's compiled kernels against plain definitions on small random inputs.
+
+The kernels replace sorting and array passes of the same computations, so the results must be equal,
+not close: which ray each end voxel keeps, which bins are linked, which voxels are on the GVD.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from scipy import ndimage as ndi
+
+from topoeval.mappers._voxels import GrowingVoxels, _first_per_voxel, _integrate3
+from topoeval.mappers.gvd3d import _FORWARD, _OFFS, _bin_links, _gvd
+
+
+def first_per_voxel(lin, hit):
+    """Per distinct code: the first index with a return, else the first index."""
+    keep = {}
+    for k in range(len(lin)):
+        c = int(lin[k])
+        if c not in keep or (hit[k] and not hit[keep[c]]):
+            keep[c] = k
+    return sorted(keep.values())
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_one_ray_per_end_voxel(seed):
+    rng = np.random.default_rng(seed)
+    stamp = np.zeros(41, np.int32)
+    for frame in range(1, 4):  # the same stamps serve frame after frame
+        lin = rng.integers(-1, 40, 60)
+        hit = rng.random(60) < 0.6
+        got = np.flatnonzero(_first_per_voxel(lin, hit, stamp, np.int32(frame)))
+        assert got.tolist() == first_per_voxel(lin, hit)
+
+
+def test_one_ray_per_end_voxel_by_hand():
+    lin = np.array([3, 3, 5, 3, 5, -1])
+    hit = np.array([False, True, False, True, False, False])
+    keep = _first_per_voxel(lin, hit, np.zeros(10, np.int32), np.int32(1))
+    assert np.flatnonzero(keep).tolist() == [1, 2, 5]  # the first return of 3, the first free end of 5 and of -1
+
+
+def integrate_by_sorting(vox: GrowingVoxels, origin, ends, hit):
+    """GrowingVoxels.integrate with its end voxels chosen by a stable sort, as a reference."""
+    ends = np.asarray(ends, np.float64).reshape(-1, 3)
+    allp = np.vstack([ends[:, :2], np.asarray(origin, np.float64)[None, :2]])
+    cells = np.floor(allp / vox.voxel).astype(np.int64)[:, ::-1]
+    vox._fit(cells.min(axis=0) - 1, cells.max(axis=0) + 1)
+    v = vox.to_voxels(ends)
+    key = np.floor(v).astype(np.int64)
+    lin = (key[:, 1] * vox.shape[1] + key[:, 0]) * (vox.nz + 2) + np.clip(key[:, 2], -1, vox.nz)
+    order = np.lexsort((~hit, lin))
+    ls = lin[order]
+    lead = np.ones(len(ls), bool)
+    lead[1:] = ls[1:] != ls[:-1]
+    sel = order[lead]
+    vox.frames += 1
+    _integrate3(vox.logodds, vox.mark, np.int32(vox.frames), vox.to_voxels(np.asarray(origin)[None])[0],
+                np.ascontiguousarray(v[sel]), np.ascontiguousarray(hit[sel]), vox.l_hit, vox.l_miss, vox.l_min,
+                vox.l_max)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_integrate_matches_the_sorted_reference(seed):
+    rng = np.random.default_rng(seed)
+    a, b = GrowingVoxels(0.1, -0.2, 2.0, chunk_m=1.0), GrowingVoxels(0.1, -0.2, 2.0, chunk_m=1.0)
+    for step in range(6):  # the robot walks, so the map grows between frames
+        origin = np.array([0.4 * step, 0.1 * step, 0.8])
+        # points snapped to a 5 cm lattice, so that several share an end voxel
+        ends = origin + np.round(rng.uniform(-2.0, 2.0, (300, 3)) * 20) / 20
+        hit = rng.random(300) < 0.7
+        a.integrate(origin, ends, hit)
+        integrate_by_sorting(b, origin, ends, hit)
+        assert np.array_equal(a.offset, b.offset)
+        assert np.array_equal(a.logodds, b.logodds)
+
+
+def bin_links(gvd, code, inner):
+    """Unordered code pairs of 26-adjacent GVD voxels in different bins, one of the two inner."""
+    idx = {tuple(v): n for n, v in enumerate(np.argwhere(gvd))}
+    out = set()
+    for (p, n), (q, m) in itertools.combinations(idx.items(), 2):
+        if max(abs(np.subtract(p, q))) == 1 and code[n] != code[m] and (inner[n] or inner[m]):
+            out.add((min(code[n], code[m]), max(code[n], code[m])))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_bin_links_match_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    gvd = rng.random((7, 6, 5)) < 0.3
+    gi, gj, gk = np.nonzero(gvd)
+    code = (gi // 3) * 4 + (gj // 3) * 2 + gk // 3  # bins of 3x3x3 voxels: codes 0-11
+    inner = rng.random(len(gi)) < 0.5
+    got = _bin_links(np.array(gvd.shape, np.int64), gi, gj, gk, code, inner, 12, _FORWARD)
+    assert {(int(c) // 12, int(c) % 12) for c in got} == bin_links(gvd, code, inner)
+
+
+def gvd_from_distances(free, dist, fi, fj, fk, dmin, dmax, cos_thr, min_basis):
+    """The GVD test written out, with the clearance taken from SciPy's distance transform."""
+    out = np.zeros(free.shape, bool)
+    for i, j, k in np.argwhere(free):
+        d = np.float32(dist[i, j, k])
+        if d < dmin or d > dmax:
+            continue
+        dirs = []
+        for o in [(0, 0, 0), *_OFFS.tolist()]:
+            a, b, c = i + o[0], j + o[1], k + o[2]
+            if not (0 <= a < free.shape[0] and 0 <= b < free.shape[1] and 0 <= c < free.shape[2]):
+                continue
+            w = np.array([fi[a, b, c] - i, fj[a, b, c] - j, fk[a, b, c] - k], float)
+            if not w.any():
+                continue
+            w /= np.linalg.norm(w)
+            if all(u @ w < cos_thr for u in dirs):
+                dirs.append(w)
+            if len(dirs) >= min_basis:
+                break
+        out[i, j, k] = len(dirs) >= min_basis
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_gvd_matches_the_definition(seed):
+    rng = np.random.default_rng(seed)
+    occ = rng.random((9, 8, 6)) < 0.12
+    free = ~occ & (rng.random(occ.shape) < 0.9)
+    dist, (fi, fj, fk) = ndi.distance_transform_edt(~occ, return_indices=True)
+    ft = ndi.distance_transform_edt(~occ, return_distances=False, return_indices=True)
+    want = gvd_from_distances(free, dist, fi, fj, fk, 1.0, 2.5, 0.5, 2)
+    got = _gvd(free, ft[0], ft[1], ft[2], 1.0, 2.5, 0.5, 2, _OFFS)
+    assert want.any() and np.array_equal(got, want)
