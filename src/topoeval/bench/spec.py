@@ -16,6 +16,9 @@ from ..config import EvalConfig, load_config
 from ..errors import FormatError, TopoevalError
 
 CONDITIONS = ("gt", "paper")  # ground-truth poses; odometry with the paper's noise
+# quick runs cut suite-v2's routes shorter than suite-v1's tours (QUICK_MAX_LENGTH_M): its exploration
+# routes turn more, so 20 m there are about as many poses as 40 m of suite-v1
+QUICK_LENGTH_M = {"suite-v2": 20.0}
 
 
 @dataclass(frozen=True)
@@ -42,7 +45,7 @@ class BenchSpec:
     eval: EvalConfig = field(default_factory=EvalConfig)
     overlays: bool = True
     profile: str = "full"
-    suite: str = "suite-v1"  # whose scenes are the default ones; explicit `scenes` win
+    suite: str = "suite-v2"  # whose scenes are the default ones; explicit `scenes` win
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -254,10 +257,10 @@ def make_spec(
     profile = "quick" if quick else "full"
     if suite is not None:
         values["suite"] = checked("suite", suite, "--suite")
-    values.setdefault("suite", "suite-v1")
+    values.setdefault("suite", "suite-v2")
     values.setdefault("scenes", list_scenes(profile, suite=values["suite"]))
     if quick:
-        values.setdefault("max_length_m", QUICK_MAX_LENGTH_M)
+        values.setdefault("max_length_m", QUICK_LENGTH_M.get(values["suite"], QUICK_MAX_LENGTH_M))
     for key, option, value in (("scenes", "--scene", scenes), ("methods", "--method", methods),
                                ("conditions", "--condition", conditions), ("seeds", "--seed", seeds)):
         if value:

@@ -38,11 +38,11 @@ def register(app: typer.Typer) -> None:
     @app.command("bench", add_help_option=False)
     def bench_cmd(
         out_dir: Path = typer.Option(Path("results"), "--out", "-o", help="Results folder (reused: a rerun resumes)."),
-        quick: bool = typer.Option(False, "--quick", help="A first look: 3 small scenes, 40 m trajectories.", metavar=FLAG),
+        quick: bool = typer.Option(False, "--quick", help="A first look: the suite's 3 smallest scenes, routes cut to 20 m (suite-v1: 40 m).", metavar=FLAG),
         scene: Optional[list[str]] = typer.Option(None, "--scene", help="Scene: a suite name, KIND:SEED, a mesh or map file, carmen:LOG (a CARMEN log) or real-2d:DIR "
                                           "(every *.log / *.log.gz in DIR). Repeatable; default: the suite's scenes."),
-        suite: Optional[str] = typer.Option(None, "--suite", help="Scene suite run when no --scene is given: suite-v1 "
-                                                                  "(default) or suite-v2 (large homes, exploration routes)."),
+        suite: Optional[str] = typer.Option(None, "--suite", help="Scene suite run when no --scene is given: suite-v2 "
+                                                                  "(default: large homes, exploration routes) or suite-v1."),
         method: Optional[list[str]] = typer.Option(
             None, "--method", help="Mapper name, 'module:Class', or 'graphs:DIR' (repeatable); default: all registered."),
         poses: Optional[list[str]] = typer.Option(
