@@ -68,7 +68,7 @@ def prepare(work: Path, group: str) -> None:
     only = [p for p in base["only_mutate"] if group == "all" or (group == "metrics") == ("/metrics/" in p)]
     tests = [t for t in base["pytest_add_cli_args_test_selection"] if (ROOT / t).exists()]
     if group == "core":
-        tests = [t for t in tests if "metrics" not in t]
+        tests = [t for t in tests if "metrics" not in t and "visibility" not in t]
     start = pyproject.index("[tool.mutmut]")
     rest = re.search(r"^\[", pyproject[start + 1:], re.M)
     end = start + 1 + rest.start() if rest else len(pyproject)

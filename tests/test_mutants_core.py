@@ -1023,3 +1023,31 @@ def test_graphml_folder_multigraph_and_foreign_elements(tmp_path):
                                         '<extra xmlns=""/></graphml>')
     g = load_graph(tmp_path / "m.graphml")
     assert g.ids == ("a", "b") and g.edges.tolist() == [[0, 1]]
+
+
+@pytest.mark.parametrize("bad, kind", [([1, 2], "a list"), ({"a": 1}, "an object"), (True, "true/false"),
+                                       (None, "null")])
+def test_node_link_ids_of_the_wrong_kind_are_named(tmp_path, bad, kind):
+    nodes = [{"id": "a", "x": 0, "y": 0}, {"id": "b", "x": 1, "y": 0}]
+    doc = {"directed": False, "multigraph": False, "graph": {}, "nodes": [*nodes, {"id": bad, "x": 2, "y": 0}],
+           "links": []}
+    (tmp_path / "n.json").write_text(json.dumps(doc))
+    with pytest.raises(FormatError, match=exact(f"{tmp_path / 'n.json'}: node #2: id must be a string or a number, "
+                                                f"not {kind}")):
+        load_graph(tmp_path / "n.json")
+    doc = {"directed": False, "multigraph": False, "graph": {}, "nodes": nodes,
+           "links": [{"source": "a", "target": "b"}, {"source": "a", "target": bad}]}
+    (tmp_path / "l.json").write_text(json.dumps(doc))
+    with pytest.raises(FormatError, match=exact(f"{tmp_path / 'l.json'}: link #1: 'source' and 'target' must be "
+                                                f"vertex ids (strings or numbers), not {kind}")):
+        load_graph(tmp_path / "l.json")
+
+
+def test_node_link_links_both_ways_are_one_undirected_edge(tmp_path):
+    # networkx's undirected graph: the later link b-a updates the edge a-b (weight 2), nothing is dropped
+    doc = {"directed": False, "multigraph": False, "graph": {},
+           "nodes": [{"id": "a", "x": 0, "y": 0}, {"id": "b", "x": 1, "y": 0}],
+           "links": [{"source": "a", "target": "b", "weight": 1.0}, {"source": "b", "target": "a", "weight": 2.0}]}
+    (tmp_path / "g.json").write_text(json.dumps(doc))
+    g = load_graph(tmp_path / "g.json")
+    assert g.edges.tolist() == [[0, 1]] and g.weights.tolist() == [2.0] and "dropped_duplicate_edges" not in g.meta

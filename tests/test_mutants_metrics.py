@@ -322,3 +322,77 @@ def test_trajectory_regions_are_those_of_the_raw_map():
     out = trajectory_regions(w, np.array([[1.55, 0.55]]))
     assert out.tolist() == [1]
     assert trajectory_regions(w, None).dtype == np.int32
+
+
+# --- paths over several edges, inflation, timings and messages ------------------------------------
+def corridor_chain():
+    # three vertices along the corridor's centre line y = 1.5, 4 m apart
+    return TopoGraph.from_lists([("u", (0.5, 1.5)), ("v", (4.5, 1.5)), ("w", (8.5, 1.5))],
+                                [("u", "v"), ("v", "w")], frame="ground_truth")
+
+
+def test_navigation_over_a_path_of_two_edges():
+    from topoeval.metrics.navigation import NavPairs, navigate
+    from topoeval.metrics.world import GridWorld
+    from worlds import corridor
+
+    g = corridor_chain()
+    pairs = NavPairs(np.array([[0.5, 1.5]]), np.array([[8.5, 1.5]]), np.array([8.0]), 10)
+    out = navigate(GridWorld(corridor()), g.positions, g.edges, np.zeros(2, bool), pairs)
+    assert out.success[0] and out.start_vertex[0] == 0 and out.goal_vertex[0] == 2
+    assert out.graph_lengths[0] == 8.0 and out.spl[0] == 1.0
+    # the first edge met walking back from the goal that is blocked: v-w (edge 1)
+    out = navigate(GridWorld(corridor()), g.positions, g.edges, np.array([False, True]), pairs)
+    assert not out.success[0] and out.spl[0] == 0.0
+
+
+def test_navigation_family_with_inflated_obstacles():
+    from topoeval.config import EvalConfig
+    from topoeval.metrics import navigation_family
+    from topoeval.metrics.navigation import NavPairs
+    from topoeval.metrics.world import GridWorld
+    from worlds import corridor
+
+    g = corridor_chain()
+    world = GridWorld(corridor(), inflate_radius=0.18)
+    pairs = NavPairs(np.array([[0.5, 1.5]]), np.array([[8.5, 1.5]]), np.array([8.0]), 10)
+    values = navigation_family(g, world, g.positions, np.zeros(2, bool), pairs,
+                               EvalConfig(inflate=True, robot_radius=0.18))[0]
+    # the centre line stays 0.5 m from both walls, clear of the 0.18 m inflation
+    assert values == {"success": 1.0, "spl": 1.0, "success_strict": 1.0, "spl_strict": 1.0}
+
+
+def test_ground_truth_messages_and_navigation_cells():
+    from topoeval.config import EvalConfig
+    from topoeval.errors import InputError
+    from topoeval.maps import OccupancyMap
+    from topoeval.metrics.ground_truth import build_ground_truth
+    from worlds import corridor
+
+    one_cell = OccupancyMap(np.array([[1, 0, 1]], np.uint8), 1.0)  # no source: named "map"
+    with pytest.raises(InputError, match="^" + re.escape(
+            "map: there are fewer than 2 free cells in the scored region to draw navigation pairs from; "
+            "set nav_pairs=0 to score without navigation") + "$"):
+        build_ground_truth(one_cell, EvalConfig(nav_pairs=3))
+    assert build_ground_truth(corridor(), EvalConfig(nav_pairs=3)).summary["navigation_cells"] == 10
+
+
+def test_evaluate_timings_and_the_graph_named_in_messages():
+    import time
+
+    from topoeval.config import EvalConfig
+    from topoeval.errors import InputError
+    from topoeval.metrics import evaluate
+    from worlds import corridor
+
+    g = corridor_chain()
+    t0 = time.perf_counter()
+    r = evaluate(g, corridor(), config=EvalConfig(nav_pairs=3))
+    elapsed = time.perf_counter() - t0
+    assert set(r.timings) == {"reconstruction", "nav_ground_truth_paths", "components", "coverage", "consistency",
+                              "p_obstacle", "navigation", "total"}
+    assert all(isinstance(v, float) and 0.0 <= v <= r.timings["total"] <= elapsed + 1e-6 for v in r.timings.values())
+    outside = TopoGraph.from_lists([("a", (0.5, 1.5)), ("b", (20.0, 1.5))], frame="ground_truth",
+                                   meta={"source": "g.json"})
+    with pytest.raises(InputError, match=r"^g\.json: 1 vertices lie outside the map"):
+        evaluate(outside, corridor(), config=EvalConfig(nav_pairs=3))
