@@ -292,17 +292,9 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
                 if d0 == 0.0 and r0 < pb < top:  # p on its near side: every direction
                     a = -_INF
                     b = _INF
-                else:
-                    a = min(_slope(d1, r0 - pb), _slope(d1, top - pb))
-                    b = max(_slope(d1, r0 - pb), _slope(d1, top - pb))
-                    if d0 > 0.0 or r0 != pb:
-                        sl = _slope(d0, r0 - pb)
-                        a = min(a, sl)
-                        b = max(b, sl)
-                    if d0 > 0.0 or top != pb:
-                        sl = _slope(d0, top - pb)
-                        a = min(a, sl)
-                        b = max(b, sl)
+                else:  # the extreme slopes of its four corners: below p seen from x0, above from x1
+                    a = _slope(d0, r0 - pb) if r0 < pb else (r0 - pb) / d1
+                    b = _slope(d0, top - pb) if top > pb else (top - pb) / d1
                 a += _SLOPE_EPS
                 b -= _SLOPE_EPS
                 if a >= b:
@@ -340,12 +332,14 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
         if p0 == p1:
             continue
         d = c - pa
+        j = p0  # the intervals run up the line: each goes on from where the one before stopped
         for i in range(k):
-            b0 = int(math.ceil(pb + lo[i] * d - _ROW_EPS))
+            if j == p1:
+                break
             b1 = int(math.floor(pb + hi[i] * d + _ROW_EPS))
-            if b1 < b0:
+            if bval[j] > b1:
                 continue
-            j = _lower_bound(bval, p0, p1, b0)
+            j = _lower_bound(bval, j, p1, int(math.ceil(pb + lo[i] * d - _ROW_EPS)))
             while j < p1 and bval[j] <= b1:
                 cj = ids[j]
                 sl = (bval[j] - pb) / d
