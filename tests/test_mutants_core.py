@@ -1051,3 +1051,27 @@ def test_node_link_links_both_ways_are_one_undirected_edge(tmp_path):
     (tmp_path / "g.json").write_text(json.dumps(doc))
     g = load_graph(tmp_path / "g.json")
     assert g.edges.tolist() == [[0, 1]] and g.weights.tolist() == [2.0] and "dropped_duplicate_edges" not in g.meta
+
+
+def test_dropped_attributes_warning_names_each_kind(tmp_path):
+    from topoeval.graphio._loss import LossWarning, warn_dropped_attributes
+
+    g = TopoGraph.from_lists([{"id": "a", "position": (0, 0), "attributes": {"room": 1, "b": 2}},
+                              {"id": "c", "position": (1, 0), "attributes": {"height": 3}}], [("a", "c", 2.5)])
+    g = g.replace(edge_attrs=({"kind": "door"},))
+    with pytest.warns(LossWarning, match=exact("out.x: mp3d cannot hold vertex attributes b, room; edge attributes "
+                                               "kind; edge weights: they are dropped (write topoeval, node-link, "
+                                               "graphml or csv to keep them)")):
+        warn_dropped_attributes(g, "out.x", "mp3d", kept=("height",))
+
+
+def test_two_options_a_trajectory_reader_does_not_take(tmp_path, monkeypatch):
+    from topoeval.graphio import readers
+    from topoeval.graphio.readers import ReaderInfo, read_trajectory
+
+    monkeypatch.setattr(readers, "_INFO", dict(readers._INFO))
+    readers.declare(ReaderInfo(format="test-fmt", read_trajectory=lambda path, **kw: None, trajectory_options=("agent",)))
+    (tmp_path / "f.bin").write_bytes(b"x")
+    with pytest.raises(TopoevalError, match=exact("option level, zeta does not apply to the test-fmt trajectory "
+                                                  "reader (it takes agent)")):
+        read_trajectory(tmp_path / "f.bin", "test-fmt", zeta=1, level=2)

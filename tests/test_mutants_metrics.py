@@ -396,3 +396,30 @@ def test_evaluate_timings_and_the_graph_named_in_messages():
                                    meta={"source": "g.json"})
     with pytest.raises(InputError, match=r"^g\.json: 1 vertices lie outside the map"):
         evaluate(outside, corridor(), config=EvalConfig(nav_pairs=3))
+
+
+def test_region_significance_counts_square_metres_not_cells():
+    from topoeval.maps import OccupancyMap
+    from topoeval.metrics.ground_truth import select_regions
+    from topoeval.metrics.world import GridWorld
+
+    # 10 cm cells: a 5 x 5 block (0.25 m^2, just significant) and a 2 x 2 one (0.04 m^2, a sliver)
+    g = np.ones((7, 12), np.uint8)
+    g[1:6, 1:6] = 0
+    g[1:3, 8:10] = 0
+    summary = select_regions(GridWorld(OccupancyMap(g, 0.1)), "auto", None)[2]
+    assert summary["regions"] == 1 and summary["all_regions"] == 2 and summary["chosen"] == "largest"
+
+
+def test_a_ground_truth_checked_against_an_unnamed_other_map():
+    from topoeval.config import EvalConfig
+    from topoeval.errors import TopoevalError
+    from topoeval.maps import OccupancyMap
+    from topoeval.metrics.ground_truth import build_ground_truth
+    from worlds import corridor
+
+    cfg = EvalConfig(nav_pairs=3)
+    gt = build_ground_truth(corridor(), cfg)
+    other = OccupancyMap(np.zeros((3, 10), np.uint8), 1.0)  # no source
+    with pytest.raises(TopoevalError, match="^the ground truth was built for another map than this one$"):
+        gt.check(other, cfg, None)
