@@ -51,12 +51,7 @@ def satellites(poses: np.ndarray, grids: Sequence[LocalGrid], field_of: Callable
     """
     if p.satellite_spacing <= 0 or len(poses) == 0:
         return []
-    k = int(p.satellite_range / _LATTICE)
-    gx, gy = np.meshgrid(np.arange(-k, k + 1) * _LATTICE, np.arange(-k, k + 1) * _LATTICE)
-    local = np.column_stack([gx.ravel(), gy.ravel()])
-    r = np.hypot(local[:, 0], local[:, 1])
-    local = local[(r <= p.satellite_range) & (r >= p.satellite_spacing * 0.75)]
-    local = local[np.argsort(np.hypot(local[:, 0], local[:, 1]), kind="stable")]
+    local = _lattice(p.satellite_range, p.satellite_spacing * 0.75)
     cell = _TAKEN_CELL
     lo = poses[:, :2].min(axis=0) - p.satellite_range - 1.0
     hi = poses[:, :2].max(axis=0) + p.satellite_range + 1.0
@@ -130,6 +125,64 @@ def trail_vertices(count: int, edges: list, trails: dict, poses: np.ndarray, gri
     return extra, new_edges
 
 
+def sight_satellites(vertex_xy: np.ndarray, vertex_owner: np.ndarray, poses: np.ndarray, grids: Sequence[LocalGrid],
+                     field_of: Callable[[int], np.ndarray], p) -> list[tuple[int, np.ndarray]]:
+    """Vertices for free space whose nearest vertex is hidden: (owner, map-frame xy) each.
+
+    A robot put down somewhere heads for its nearest vertex in a straight line (docs/methodology.md,
+    "Navigation": the strict legs). Candidates are lattice points within `satellite_spacing` of
+    each location (farther out `satellites` places vertices by distance) that its grid saw free,
+    with a straight clear way from the location; one whose nearest vertex (of `vertex_xy`, owned by
+    `vertex_owner`, and those added so far) has an occupied cell on the straight way to it, in this
+    location's grid or in that vertex's owner's, gets a vertex. Open space, where the nearest
+    vertex is in sight, gets none; nor does space a grid left unobserved (it hides nothing known).
+    """
+    if len(poses) == 0:
+        return []
+    local = _lattice(p.satellite_spacing, 0.0)  # farther out, plain satellites fill in
+    xy = np.asarray(vertex_xy, np.float64).reshape(-1, 2)
+    owner = np.asarray(vertex_owner, np.int64)
+    sight = 0.5 * p.resolution
+    out = []
+    for i in range(len(poses)):
+        g = grids[i]
+        ok = clear_from_centre(g.logodds, field_of(i), g.to_cells(local), p.robot_radius, p.free_threshold)
+        for q in transform(poses[i], local[ok]):
+            d = np.hypot(xy[:, 0] - q[0], xy[:, 1] - q[1])
+            near = int(np.argmin(d))
+            if near == i or d[near] < _LATTICE / 2:  # its own location is in sight by construction
+                continue
+            o = int(owner[near])
+            if _hidden(q, xy[near], poses[i], g, sight, p) or \
+                    (o != i and _hidden(q, xy[near], poses[o], grids[o], sight, p)):
+                out.append((i, q))
+                xy = np.vstack([xy, q[None]])
+                owner = np.append(owner, i)
+    return out
+
+
+def _hidden(xy0: np.ndarray, xy1: np.ndarray, pose: np.ndarray, g: LocalGrid, radius: float, p) -> bool:
+    """An occupied cell of `g` (the grid of the location at `pose`) lies on the map-frame segment
+    xy0-xy1 (within `radius`). Space the grid did not observe hides nothing: it is not known."""
+    ends = transform(inverse(pose), np.array([xy0, xy1])) / g.resolution + g.n / 2.0
+    margin = radius / g.resolution + 1.0
+    if ends.min() < margin or ends.max() > g.n - margin:
+        return False
+    blocked, _ = segment_check(g.logodds, ends[0, 0], ends[0, 1], ends[1, 0], ends[1, 1], radius / g.resolution,
+                               p.occupied_threshold, p.free_threshold)
+    return bool(blocked)
+
+
+def _lattice(reach: float, inner: float) -> np.ndarray:
+    """Points of the `_LATTICE` lattice from `inner` to `reach` m from the origin, nearest first."""
+    k = int(reach / _LATTICE)
+    gx, gy = np.meshgrid(np.arange(-k, k + 1) * _LATTICE, np.arange(-k, k + 1) * _LATTICE)
+    local = np.column_stack([gx.ravel(), gy.ravel()])
+    r = np.hypot(local[:, 0], local[:, 1])
+    local = local[(r <= reach) & (r >= inner)]
+    return local[np.argsort(np.hypot(local[:, 0], local[:, 1]), kind="stable")]
+
+
 def _transform_attr(frm: np.ndarray, to: np.ndarray) -> dict:
     return {"transform": [round(float(v), 5) for v in between(frm, to)]}
 
@@ -166,6 +219,10 @@ def build_graph(poses: np.ndarray, times: Sequence[float], grids: Sequence[Local
             attrs.append(_transform_attr(poses[a], poses[b]))
     sats = [(i, transform(poses[i], np.asarray(xy)[None])[0]) for i, _, xy in bridges]
     sats += satellites(poses, grids, field_of, p)
+    if p.satellite_sight and p.satellite_spacing > 0:
+        seen = np.vstack([poses[:, :2], np.array([s for _, s in sats]).reshape(-1, 2)])
+        owner = np.r_[np.arange(n), np.array([i for i, _ in sats], np.int64)]
+        sats += sight_satellites(seen, owner, poses, grids, field_of, p)
     for k, (i, xy) in enumerate(sats):
         here = np.array([xy[0], xy[1], poses[i, 2]])
         edges.append((i, n + k))
