@@ -13,6 +13,7 @@ then the episode's map).
     python benchmarks/bench_metrics.py --small    # the 600x300 map only
     python benchmarks/bench_metrics.py --real     # the real maps only
     python benchmarks/bench_metrics.py --slam     # the SLAM-like 2000x2000 map only
+    python benchmarks/bench_metrics.py --real --stages   # and the ground truth's stages of each
 """
 
 from __future__ import annotations
@@ -198,7 +199,28 @@ def baseline_seconds(m: OccupancyMap, graph: TopoGraph, pairs, n_pairs: int, bud
     return t_edges + t_pairs, done
 
 
-def run(name: str, m: OccupancyMap, n_vertices: int, n_edges: int, n_pairs: int, budget_s: float) -> None:
+def _timed(f, *args):
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = f(*args)
+    return out, time.perf_counter() - t0, time.process_time() - c0
+
+
+def ground_truth_stages(m: OccupancyMap, pairs) -> None:
+    """The ground-truth paths' stages, timed again on a fresh copy of the map: CPU beside wall."""
+    from topoeval.metrics import _visibility as v
+    from topoeval.metrics.world import LANDMARKS, GridWorld
+
+    world = GridWorld(m)
+    _ = world.blocked, world.clear  # the cells, outside the timing
+    vg, tw, tc = _timed(v.VisibilityGraph, world.blocked, world.clear)
+    lm, lw, lc = _timed(v.landmarks, *vg.csr, LANDMARKS)
+    _, sw, sc = _timed(vg.shortest_paths, lm, world.to_cells(pairs.starts), world.to_cells(pairs.goals))
+    print(f"  stages: {len(vg.corners):,} corners, {len(vg.indices) // 2:,} edges; graph {tw:.3f} s wall / "
+          f"{tc:.3f} s CPU, landmarks {lw:.3f} / {lc:.3f} s, {len(pairs.starts)} pair searches {sw:.3f} / {sc:.3f} s")
+
+
+def run(name: str, m: OccupancyMap, n_vertices: int, n_edges: int, n_pairs: int, budget_s: float,
+        stages: bool = False) -> None:
     graph = random_graph(m, n_vertices, n_edges)
     cfg = EvalConfig(nav_pairs=n_pairs, run_height_sweep="never")
     evaluate(graph, m, config=cfg.replace(nav_pairs=5))  # compile / load the kernels outside the timing
@@ -221,6 +243,8 @@ def run(name: str, m: OccupancyMap, n_vertices: int, n_edges: int, n_pairs: int,
     print(f"  baseline (8-connected A* per pair, Bresenham per edge): {base:.1f} s extrapolated "
           f"from {timed} pairs = {base / n_pairs:.3f} s per pair ({time.process_time() - c0:.1f} s CPU timed)")
     print(f"  speed-up: {base / best:,.0f}x wall, {base / min(cpus):,.0f}x CPU")
+    if stages:
+        ground_truth_stages(m, result.details["pairs"])
 
 
 def main() -> None:
@@ -228,27 +252,29 @@ def main() -> None:
     ap.add_argument("--small", action="store_true", help="only the 600x300 map")
     ap.add_argument("--real", action="store_true", help="only the real maps")
     ap.add_argument("--slam", action="store_true", help="only the SLAM-like 2000x2000 map")
+    ap.add_argument("--stages", action="store_true",
+                    help="also time the ground-truth stages (graph, landmarks, searches)")
     ap.add_argument("--budget", type=float, default=20.0, help="seconds to spend timing the baseline per floor")
     args = ap.parse_args()
     import numba
 
     print(f"numba threads: {numba.get_num_threads()}")
     if args.slam:
-        run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget)
+        run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages)
         return
     if not args.real:
-        run("small map", office_floor(600, 300, 0.05, seed=1), 500, 1000, 1000, args.budget)
+        run("small map", office_floor(600, 300, 0.05, seed=1), 500, 1000, 1000, args.budget, args.stages)
     if args.small:
         return
     if not args.real:
-        run("large office floor", office_floor(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget)
-        run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget)
+        run("large office floor", office_floor(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages)
+        run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages)
     for name, m in (("Willow Garage (gmapping, greys not free)", willow_map()),
                     ("ACES3 from scans, 0.1 m", aces_map(0.1)), ("ACES3 from scans, 0.05 m", aces_map(0.05))):
         if m is None:
             print(f"\n== {name}: skipped (../shared/data is not present)")
             continue
-        run(name, m, 620, 1200, 1000, args.budget)
+        run(name, m, 620, 1200, 1000, args.budget, args.stages)
 
 
 if __name__ == "__main__":
