@@ -411,6 +411,24 @@ def test_region_significance_counts_square_metres_not_cells():
     assert summary["regions"] == 1 and summary["all_regions"] == 2 and summary["chosen"] == "largest"
 
 
+def test_region_number_may_be_a_numpy_integer_and_other_settings_are_refused():
+    from topoeval.maps import OccupancyMap
+    from topoeval.metrics.ground_truth import select_regions
+    from topoeval.metrics.world import GridWorld
+
+    # 10 cm cells: a 5 x 5 block (25 cells, region 1) and a 3 x 3 one (9 cells, region 2)
+    g = np.ones((7, 12), np.uint8)
+    g[1:6, 1:6] = 0
+    g[1:4, 8:11] = 0
+    world = GridWorld(OccupancyMap(g, 0.1))
+    scored, _, summary = select_regions(world, np.int64(2), None)
+    assert summary["setting"] == 2 and type(summary["setting"]) is int and summary["chosen"] == "region 2"
+    assert summary["share"] == 9 / 34 and len(scored) == 1
+    for bad in (True, 2.0, None):
+        with pytest.raises(ValueError, match=r"^region must be auto, largest, all, a region number or a point"):
+            select_regions(world, bad, None)
+
+
 def test_a_ground_truth_checked_against_an_unnamed_other_map():
     from topoeval.config import EvalConfig
     from topoeval.errors import TopoevalError

@@ -160,7 +160,8 @@ def select_regions(world: GridWorld, setting, gt_xy: np.ndarray | None, source: 
         scored = order.copy()
         nav_labels = [int(x) for x in np.unique(nav) if x > 0]
         chosen = "all"
-    elif isinstance(setting, int):
+    elif isinstance(setting, (int, np.integer)) and not isinstance(setting, bool):
+        setting = int(setting)
         if not 1 <= setting <= n_raw:
             raise InputError(f"{source or world.map.source or 'map'}: region {setting} does not exist; the map has "
                              f"{n_raw} free regions, numbered from 1 (the largest)")
@@ -177,9 +178,11 @@ def select_regions(world: GridWorld, setting, gt_xy: np.ndarray | None, source: 
         at = int(world.region_at(np.array([[x, y]]))[0])
         nav_labels = [at or _largest(nav, raw == label)]
         chosen = f"the region at ({x:g}, {y:g})"
+    else:
+        raise ValueError(f"region must be auto, largest, all, a region number or a point 'x,y', got {setting!r}")
     nav_labels = [v for v in nav_labels if v > 0]
     rank = {int(lab): i + 1 for i, lab in enumerate(order)}
-    summary = {"setting": setting if not isinstance(setting, np.integer) else int(setting), "chosen": chosen,
+    summary = {"setting": setting, "chosen": chosen,
                "scored": sorted(rank[int(v)] for v in scored), "regions": significant, "all_regions": int(n_raw),
                "share": float(sizes[scored].sum() / free) if free else 0.0}
     return np.asarray(scored, np.int32), np.asarray(nav_labels, np.int32), summary
