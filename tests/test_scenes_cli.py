@@ -22,13 +22,13 @@ def app():
 
 
 def test_list_quick(app):
-    r = CliRunner().invoke(app, ["scenes", "list", "--quick"])
+    r = CliRunner().invoke(app, ["scenes", "list", "--quick", "--suite", "suite-v1"])
     assert r.exit_code == 0, r.output
     assert "apartment-1" in r.output and "traj. m" in r.output
 
 
 def test_list_all_without_trajectories(app):
-    r = CliRunner().invoke(app, ["scenes", "list", "--no-trajectory"])
+    r = CliRunner().invoke(app, ["scenes", "list", "--no-trajectory", "--suite", "suite-v1"])
     assert r.exit_code == 0, r.output
     assert "office-5" in r.output and "suite-v1" in r.output
 

@@ -112,8 +112,10 @@ def test_scenes_list_suite_v2_quick():
     r = CliRunner().invoke(app, ["scenes", "list", "--suite", "suite-v2", "--quick", "--no-trajectory", "-q"])
     assert r.exit_code == 0, r.output
     assert "suite-v2" in r.output and "v2-house-03" in r.output and "build s" in r.output
-    r = CliRunner().invoke(app, ["scenes", "list", "--quick", "--no-trajectory", "-q"])
-    assert "suite-v1" in r.output and "build s" not in r.output
+    r = CliRunner().invoke(app, ["scenes", "list", "--quick", "--no-trajectory", "-q"])  # the default suite, as in bench
+    assert "suite-v2" in r.output and "v2-house-01" in r.output
+    r = CliRunner().invoke(app, ["scenes", "list", "--suite", "suite-v1", "--quick", "--no-trajectory", "-q"])
+    assert "suite-v1" in r.output and "apartment-1" in r.output and "build s" not in r.output
     r = CliRunner().invoke(app, ["scenes", "list", "--suite", "v3"])
     assert r.exit_code != 0 and "unknown scene suite 'v3'" in str(r.exception)
 

@@ -23,7 +23,7 @@ _SCENE_HELP = "A suite name, KIND:SEED (house, apartment, office), a mesh file (
 @scenes_app.command("list", add_help_option=False)
 def list_cmd(
     quick: bool = typer.Option(False, "--quick", help="Only the small scenes of a quick benchmark.", metavar=FLAG),
-    suite: str = typer.Option("suite-v1", "--suite", help="Scene suite: suite-v1 or suite-v2 (see docs/scenes.md)."),
+    suite: str = typer.Option("suite-v2", "--suite", help="Scene suite: suite-v2 (the default, as in bench) or suite-v1 (see docs/scenes.md)."),
     no_trajectory: bool = typer.Option(False, "--no-trajectory", metavar=FLAG,
                                        help="Do not plan the trajectories (faster; no length or pose count)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.", metavar=FLAG),
