@@ -441,3 +441,68 @@ def test_a_ground_truth_checked_against_an_unnamed_other_map():
     other = OccupancyMap(np.zeros((3, 10), np.uint8), 1.0)  # no source
     with pytest.raises(TopoevalError, match="^the ground truth was built for another map than this one$"):
         gt.check(other, cfg, None)
+
+
+def test_inflated_edge_check_uses_both_ends_and_failed_pairs_are_named():
+    from topoeval.config import EvalConfig
+    from topoeval.maps import OccupancyMap
+    from topoeval.metrics import navigation_family
+    from topoeval.metrics.navigation import NavPairs
+    from topoeval.metrics.world import GridWorld
+
+    # 10 cm cells: two rooms, x in [0, 5] and [6, 11], y in [0, 5], a wall between with a door at y in [2, 3].
+    # a-b runs along y = 2.05 through the door: clear of the walls, but through the door's bottom row of
+    # cells, whose centre is 0.1 m from the jamb's, so inflated by 0.18 m; both ends are a metre from any wall
+    grid = np.zeros((50, 110), np.uint8)
+    grid[:, 50:60] = 1
+    grid[20:30, 50:60] = 0
+    rooms = OccupancyMap(grid, 0.1)
+    g = TopoGraph.from_lists([("a", (4.0, 2.05)), ("b", (7.0, 2.05))], [("a", "b")], frame="ground_truth")
+    world = GridWorld(rooms, inflate_radius=0.18)
+    pairs = NavPairs(np.array([[3.5, 2.5]]), np.array([[7.5, 2.5]]), np.array([4.0]), 5100)
+    values, diag, _ = navigation_family(g, world, g.positions, np.zeros(1, bool), pairs,
+                                        EvalConfig(inflate=True, robot_radius=0.18))
+    assert values == {"success": 0.0, "spl": 0.0, "success_strict": 0.0, "spl_strict": 0.0}
+    nav = diag["navigation"]
+    assert nav["pairs"] == 1 and nav["region_cells"] == 5100 and nav["strict_leg_failures"] == 0
+    (f,) = nav["failed_pairs"]
+    assert f["pair"] == 0 and f["start"] == [3.5, 2.5] and f["goal"] == [7.5, 2.5] and not f["strict_only"]
+    assert f["u"] == "a" and f["v"] == "b" and f["blocked_edge"] == ["a", "b"]
+    assert nav["failure_reasons"] == {f["reason"]: 1}
+    # without inflation the same edge is clear
+    values = navigation_family(g, GridWorld(rooms), g.positions, np.zeros(1, bool), pairs, EvalConfig())[0]
+    assert values["success"] == 1.0
+
+
+def test_consistency_sweep_entries_by_hand():
+    from topoeval.config import EvalConfig
+    from topoeval.metrics import consistency_family
+
+    # u-v 0.6 m apart in truth, 1.2 m in the map: ratio 0.5; u-w 1.5 m apart, only within delta 2
+    g = TopoGraph.from_lists([("u", (0.0, 0.0)), ("v", (0.6, 0.0)), ("w", (0.0, 1.5))], frame="ground_truth")
+    gt = np.array([[0.0, 0.0, 0], [0.6, 0.0, 0], [0.0, 1.5, 0]])
+    est = np.array([[0.0, 0.0, 0], [1.2, 0.0, 0], [0.0, 1.5, 0]])
+    values, diag, _ = consistency_family(g, gt, est, EvalConfig(consistency_delta=1.0, delta_sweep=(0.5, 1.0, 2.0)))
+    assert values == {"consistency": 0.5, "consistency_pairs": 1}
+    # delta 2: u-v 0.5, u-w 1, v-w: truth 1.6155, map 1.9209 -> 0.84101
+    vw = np.hypot(0.6, 1.5) / np.hypot(1.2, 1.5)
+    sweep = diag["consistency"]["sweep"]
+    assert sweep[:2] == [{"delta": 0.5, "consistency": 1.0, "pairs": 0}, {"delta": 1.0, "consistency": 0.5, "pairs": 1}]
+    assert sweep[2]["delta"] == 2.0 and sweep[2]["pairs"] == 3 and sweep[2]["consistency"] == pytest.approx((0.5 + 1 + vw) / 3)
+
+
+def test_split_vertices_warning_lists_regions_by_rank():
+    from topoeval.assets.regions import RegionWarning
+    from topoeval.maps import OccupancyMap
+    from topoeval.metrics import warn_split_vertices
+    from topoeval.metrics.world import GridWorld
+
+    # rows 1-3 (so either row order gives y = 2.5 for row 2): a 3 x 2 room at columns 1-2, met first
+    # in scan order, and a 3 x 6 room at columns 5-10, the larger, so region 1
+    g = np.ones((5, 12), np.uint8)
+    g[1:4, 1:3] = 0
+    g[1:4, 5:11] = 0
+    pos = np.array([[1.5, 2.5, 0], [6.5, 2.5, 0], [9.5, 2.5, 0]])
+    with pytest.warns(RegionWarning, match=r"^g\.json: the graph's vertices lie in 2 separate free regions of the map "
+                      r"\(2 in region 1, 1 in region 2\); paths between them count as impossible$"):
+        assert warn_split_vertices(GridWorld(OccupancyMap(g, 1.0)), pos, "g.json") == 2
