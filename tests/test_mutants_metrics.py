@@ -506,3 +506,20 @@ def test_split_vertices_warning_lists_regions_by_rank():
     with pytest.warns(RegionWarning, match=r"^g\.json: the graph's vertices lie in 2 separate free regions of the map "
                       r"\(2 in region 1, 1 in region 2\); paths between them count as impossible$"):
         assert warn_split_vertices(GridWorld(OccupancyMap(g, 1.0)), pos, "g.json") == 2
+
+
+def test_split_free_space_warning_names_an_unnamed_map_as_map():
+    from topoeval.assets.regions import RegionWarning
+    from topoeval.maps import OccupancyMap
+    from topoeval.metrics.ground_truth import select_regions
+    from topoeval.metrics.world import GridWorld
+
+    # 1 m cells, no source: a 3 x 2 room (6 m^2) and a 3 x 6 room (18 m^2, region 1, 75% of 24 m^2)
+    g = np.ones((5, 12), np.uint8)
+    g[1:4, 1:3] = 0
+    g[1:4, 5:11] = 0
+    with pytest.warns(RegionWarning, match=r"^map: the free space is split into 2 regions \(of at least 0\.25 m\^2\); "
+                      r"scoring the largest, region 1, 75% of the free space \(choose with region=all"):
+        summary = select_regions(GridWorld(OccupancyMap(g, 1.0)), "auto", None)[2]
+    assert summary == {"setting": "auto", "chosen": "largest", "scored": [1], "regions": 2, "all_regions": 2,
+                       "share": 0.75}
