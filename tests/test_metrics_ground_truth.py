@@ -179,3 +179,17 @@ def test_pair_lengths_are_exact_in_every_region():
     r = evaluate(chain([(0.5, 0.5), (1.5, 0.5)]), split_rooms(), config=CFG.replace(region="all"))
     p = r.details["pairs"]
     assert np.allclose(p.gt_lengths, [math.dist(s, t) for s, t in zip(p.starts, p.goals)])  # convex rooms
+
+
+def test_a_stored_ground_truth_keeps_its_unknown_cell_policy(tmp_path):
+    # 1 m cells: a corridor whose middle cell is unknown; with unknown_as=free it is one region of 10 cells
+    grid = np.ones((3, 10), np.uint8)
+    grid[1] = 0
+    grid[1, 5] = 2
+    m = OccupancyMap(grid, 1.0)
+    cfg = CFG.replace(unknown_as="free")
+    truth = build_ground_truth(m, cfg)
+    truth.save(tmp_path / "t.npz")
+    back = GroundTruth.load(tmp_path / "t.npz", m)
+    assert back.world.unknown_as == "free" and back.world.blocked[1].tolist() == [0] * 10
+    assert back.pairs.region_cells == truth.pairs.region_cells == 10

@@ -148,6 +148,10 @@ def test_se2_reconstruction_turns_by_both_yaws():
     late = TopoGraph.from_lists([{"id": "a", "position": [2.0, 0.0, 0.7], "t": 1.3}])
     pos, _ = reconstruct_positions(late, _gt([0, 0, 0.5, C30]), est, time_tolerance=0.5)
     np.testing.assert_allclose(pos, [SE2_EXPECTED], atol=1e-12)
+    # and in SE(3), where both trajectories are looked up with that tolerance (yaw-only turns: the same place)
+    pos, mode = reconstruct_positions(late, _gt([0, 0, 0.5, C30]), est, mode="se3", time_tolerance=0.5)
+    assert mode == "se3"
+    np.testing.assert_allclose(pos, [SE2_EXPECTED], atol=1e-12)
 
 
 def test_se2_reconstruction_with_three_number_anchor_poses():
@@ -523,3 +527,32 @@ def test_split_free_space_warning_names_an_unnamed_map_as_map():
         summary = select_regions(GridWorld(OccupancyMap(g, 1.0)), "auto", None)[2]
     assert summary == {"setting": "auto", "chosen": "largest", "scored": [1], "regions": 2, "all_regions": 2,
                        "share": 0.75}
+
+
+def test_coverage_along_a_corridor_many_tiles_long():
+    from topoeval.maps import OccupancyMap
+    from topoeval.metrics.connectivity import coverage_mask
+    from topoeval.metrics.world import GridWorld
+
+    # 10 cm cells, a corridor 100 cells long (7 tiles of 16): viewpoints at x = 2.0 and 8.0 m see,
+    # within 1 m, the cells whose centres lie 0.05-0.95 m away: 20 cells each, in tiles 0-1 and 4-5
+    g = np.ones((3, 100), np.uint8)
+    g[1] = 0
+    world = GridWorld(OccupancyMap(g, 0.1))
+    mask = coverage_mask(world, np.array([[2.0, 0.15], [8.0, 0.15]]), g == 0, 1.0)
+    assert np.flatnonzero(mask[1]).tolist() == list(range(10, 30)) + list(range(70, 90))
+    assert mask.sum() == 40
+
+
+def test_region_numbers_of_equal_sized_regions_follow_scan_order():
+    from topoeval.maps import OccupancyMap
+    from topoeval.metrics.ground_truth import region_ids
+    from topoeval.metrics.world import GridWorld
+
+    # one row: 60 regions of 1, 2, 1, 2, ... cells between single wall cells, labelled 1-60 left to
+    # right; the 2-cell ones come first (larger), each size in scan order, which needs a stable sort
+    row = []
+    for k in range(60):
+        row += [0] * (1 + k % 2) + [1]
+    world = GridWorld(OccupancyMap(np.array([row], np.uint8), 1.0))
+    assert region_ids(world).tolist() == list(range(2, 61, 2)) + list(range(1, 60, 2))
