@@ -257,7 +257,7 @@ def make_spec(
     profile = "quick" if quick else "full"
     if suite is not None:
         values["suite"] = checked("suite", suite, "--suite")
-    values.setdefault("suite", "suite-v2")
+    values.setdefault("suite", BenchSpec.suite)
     values.setdefault("scenes", list_scenes(profile, suite=values["suite"]))
     if quick:
         values.setdefault("max_length_m", QUICK_LENGTH_M.get(values["suite"], QUICK_MAX_LENGTH_M))

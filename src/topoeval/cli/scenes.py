@@ -23,7 +23,7 @@ _SCENE_HELP = "A suite name, KIND:SEED (house, apartment, office), a mesh file (
 @scenes_app.command("list", add_help_option=False)
 def list_cmd(
     quick: bool = typer.Option(False, "--quick", help="Only the small scenes of a quick benchmark.", metavar=FLAG),
-    suite: str = typer.Option("suite-v2", "--suite", help="Scene suite: suite-v2 (the default, as in bench) or suite-v1 (see docs/scenes.md)."),
+    suite: Optional[str] = typer.Option(None, "--suite", help="Scene suite: suite-v2 or suite-v1; default: the one bench runs, suite-v2 (see docs/scenes.md)."),
     no_trajectory: bool = typer.Option(False, "--no-trajectory", metavar=FLAG,
                                        help="Do not plan the trajectories (faster; no length or pose count)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.", metavar=FLAG),
@@ -39,8 +39,10 @@ def list_cmd(
 
     from rich.table import Table
 
+    from ..bench.spec import BenchSpec
     from ..scenes import SUITE_V2_NAME, characteristics, get_scene, list_scenes
 
+    suite = suite or BenchSpec.suite
     trajectory = not no_trajectory
     names = list_scenes("quick" if quick else "full", suite=suite)
     v2 = suite == SUITE_V2_NAME
