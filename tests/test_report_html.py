@@ -85,3 +85,11 @@ def test_small(tmp_path):
     # hand-made figures are tiny; what matters is that figures are re-encoded, not embedded as PNG
     path = make_results(tmp_path)
     assert "image/png" not in path.read_text()
+
+
+def test_title_names_the_suite_that_holds_every_scene(report):
+    from topoeval.bench.report_html import _suite_of
+
+    assert "<title>topoeval benchmark: suite-v1</title>" in report and "<h1>topoeval benchmark: suite-v1</h1>" in report
+    assert _suite_of(["v2-house-01", "v2-house-03"]) == "suite-v2"
+    assert _suite_of(["apartment-1", "v2-house-01"]) == "" and _suite_of([]) == ""

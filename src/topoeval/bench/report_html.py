@@ -186,13 +186,23 @@ def _notes(rows: list[dict], s: dict, methods: dict) -> list[str]:
     return notes
 
 
+def _suite_of(scenes: list) -> str:
+    """The built-in suite that holds every scene of the run, or ""."""
+    from ..scenes.suite import SUITES
+
+    return next((name for name, suite in SUITES.items()
+                 if scenes and set(scenes) <= {sc.name for sc in suite}), "")
+
+
 def report_html(rows, records, height_png, overlays, failed, spec) -> str:
     s = spec.get("spec", {})
+    suite = _suite_of(s.get("scenes", []))
     ev = s.get("eval", {})
     methods = {m: _method_info(m) for m in s.get("methods", [])} or {r["method"]: _method_info(r["method"]) for r in rows}
     p = ["<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
          "<meta name='viewport' content='width=device-width, initial-scale=1'>",
-         f"<title>topoeval benchmark</title><style>{CSS}</style></head><body>", "<h1>topoeval benchmark</h1>",
+         f"<title>topoeval benchmark{': ' + _e(suite) if suite else ''}</title><style>{CSS}</style></head><body>",
+         f"<h1>topoeval benchmark{': ' + _e(suite) if suite else ''}</h1>",
          f"<p>topoeval {_e(spec.get('topoeval_version', ''))}, profile {_e(s.get('profile', ''))}, started "
          f"{_e(spec.get('started', ''))}: {len(s.get('scenes', []))} scenes × {len(s.get('methods', []))} methods × "
          f"{len(s.get('conditions', []))} conditions × {len(s.get('seeds', []))} seeds. "
