@@ -1,7 +1,8 @@
 """gvd3d's compiled kernels against plain definitions on small random inputs.
 
 The kernels replace sorting and array passes of the same computations, so the results must be equal,
-not close: which ray each end voxel keeps, which bins are linked, which voxels are on the GVD.
+not close: which ray each end voxel keeps, which bins are linked, which voxels are on the GVD, which
+of several equally near obstacles the feature transform returns.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 from scipy import ndimage as ndi
 
+from topoeval.mappers._edt import feature_transform
 from topoeval.mappers._voxels import GrowingVoxels, _first_per_voxel, _integrate3
 from topoeval.mappers.gvd3d import _FORWARD, _OFFS, _bin_links, _gvd
 
@@ -134,3 +136,48 @@ def test_gvd_matches_the_definition(seed):
     want = gvd_from_distances(free, dist, fi, fj, fk, 1.0, 2.5, 0.5, 2)
     got = _gvd(free, ft[0], ft[1], ft[2], 1.0, 2.5, 0.5, 2, _OFFS)
     assert want.any() and np.array_equal(got, want)
+
+
+def scipy_features(occ):
+    return ndi.distance_transform_edt(~occ, return_distances=False, return_indices=True)
+
+
+def test_feature_transform_by_hand():
+    occ = np.zeros((1, 5, 1), bool)
+    occ[0, 0, 0] = occ[0, 4, 0] = True
+    assert feature_transform(occ)[1].ravel().tolist() == [0, 0, 0, 4, 4]  # a tie goes to the earlier
+    # (0, 2) and (2, 0) are equally near the other corners and the centre: columns first, so the
+    # nearest in each column, then along the rows the earlier column's, (2, 0)
+    occ = np.zeros((3, 3, 1), bool)
+    occ[0, 2, 0] = occ[2, 0, 0] = True
+    fi, fj, fk = feature_transform(occ)
+    assert fi[..., 0].tolist() == [[2, 0, 0], [2, 2, 0], [2, 2, 2]]
+    assert fj[..., 0].tolist() == [[0, 2, 2], [0, 0, 2], [0, 0, 0]]
+    assert not fk.any()
+    assert all((f == -1).all() for f in feature_transform(np.zeros((2, 3, 4), bool)))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_feature_transform_equals_scipy(seed):
+    """Index for index, ties included: random grids of every density, and lattices (many ties)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(40):
+        shape = tuple(int(n) for n in rng.integers(1, 16, 3))
+        occ = rng.random(shape) < rng.choice([0.002, 0.02, 0.1, 0.4, 0.9])
+        if occ.any():
+            assert all(np.array_equal(a, b) for a, b in zip(feature_transform(occ), scipy_features(occ)))
+    for _ in range(10):
+        occ = np.zeros(tuple(int(n) for n in rng.integers(6, 24, 3)), bool)
+        occ[rng.integers(0, 3)::rng.integers(2, 7), rng.integers(0, 3)::rng.integers(2, 7), ::rng.integers(2, 7)] = True
+        assert all(np.array_equal(a, b) for a, b in zip(feature_transform(occ), scipy_features(occ)))
+
+
+def test_feature_transform_on_a_window_of_walls():
+    """A room-like window as gvd3d sees it: walls, floor, furniture, unobserved gaps."""
+    occ = np.zeros((40, 36, 20), bool)
+    occ[:, :, 0] = occ[0] = occ[-1] = occ[:, 0] = occ[:, -1] = True
+    occ[:, 18, :15] = True
+    occ[20:24, 18, :10] = False  # a door
+    occ[5:12, 4:10, 6:8] = True  # a table top
+    occ[np.random.default_rng(1).random(occ.shape) < 0.3] = False  # holes where nothing was seen
+    assert all(np.array_equal(a, b) for a, b in zip(feature_transform(occ), scipy_features(occ)))

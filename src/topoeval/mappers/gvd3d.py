@@ -36,6 +36,7 @@ import numpy as np
 from scipy import ndimage as ndi
 
 from ..graph import TopoGraph
+from ._edt import feature_transform
 from ._voxels import GrowingVoxels
 from .base import Mapper, MapperFrame, check, param
 from .registry import register_mapper
@@ -231,7 +232,7 @@ class Gvd3dMapper(Mapper):
         free = L < p.free_threshold
         if not occ.any():
             return
-        fi, fj, fk = ndi.distance_transform_edt(~occ, return_distances=False, return_indices=True)
+        fi, fj, fk = feature_transform(occ)  # SciPy's EDT indices, exactly, compiled
         cos_thr = math.cos(math.radians(p.basis_angle))
         gvd = _gvd(free, fi, fj, fk, p.min_clearance / p.voxel, p.max_clearance / p.voxel, cos_thr, p.min_basis, _OFFS)
         gi, gj, gk = np.nonzero(gvd)
