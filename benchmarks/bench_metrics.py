@@ -1,8 +1,15 @@
 """Time every metric on synthetic floors and real SLAM maps, against the original approach.
 
-The baseline is what the original evaluation notebooks did, in pure Python: an 8-connected A* per
-start-goal pair and Bresenham line checks per edge. It is timed on a subset of pairs and
-extrapolated to all of them, in the same run as each case.
+The baseline is what the original evaluation notebooks did, in pure Python, in two parts timed
+separately in the same run as each case, on a subset of pairs and extrapolated to all of them:
+
+* "A* only": an 8-connected A* per start-goal pair (returning its cell path) and Bresenham line
+  checks per graph edge;
+* "A* + smoothing": the same, then the path's line-of-sight smoothing as the authors' evaluator
+  does it: from the current path cell, jump to the farthest later path cell in sight (a Bresenham
+  check of the cells between, tried from the path's end backwards), summing the straight jumps.
+
+Both ratios are printed; the second is the faithful port of the authors' evaluator.
 
 Cases: a clean 600x300 floor, a clean 2000x2000 floor, a generated SLAM-like 2000x2000 map (jagged
 walls, speckle, grey fringes), and, when ../shared/data is present, the Willow Garage gmapping map
@@ -14,6 +21,7 @@ then the episode's map).
     python benchmarks/bench_metrics.py --real     # the real maps only
     python benchmarks/bench_metrics.py --slam     # the SLAM-like 2000x2000 map only
     python benchmarks/bench_metrics.py --real --stages   # and the ground truth's stages of each
+    python benchmarks/bench_metrics.py --real --threads 1,2   # the evaluation on 1 and on 2 threads
 """
 
 from __future__ import annotations
@@ -154,14 +162,20 @@ def bresenham_blocked(blocked: np.ndarray, a, b) -> bool:
             y0 += sy
 
 
-def astar8(blocked: list, s: tuple, g: tuple) -> float:
+def astar8(blocked: list, s: tuple, g: tuple) -> list:
+    """The 8-connected shortest cell path from s to g, as (row, col) cells ([] when none)."""
     h, w = len(blocked), len(blocked[0])
     dist = {s: 0.0}
+    parent = {s: None}
     heap = [(math.dist(s, g), 0.0, s)]
     while heap:
         _, d, (r, c) = heapq.heappop(heap)
         if (r, c) == g:
-            return d
+            path, at = [], g
+            while at is not None:
+                path.append(at)
+                at = parent[at]
+            return path[::-1]
         if d > dist[(r, c)]:
             continue
         for dr in (-1, 0, 1):
@@ -174,12 +188,30 @@ def astar8(blocked: list, s: tuple, g: tuple) -> float:
                 nd = d + (1.4142135623730951 if dr and dc else 1.0)
                 if nd < dist.get((nr, nc), math.inf):
                     dist[(nr, nc)] = nd
+                    parent[(nr, nc)] = (r, c)
                     heapq.heappush(heap, (nd + math.dist((nr, nc), g), nd, (nr, nc)))
-    return math.inf
+    return []
 
 
-def baseline_seconds(m: OccupancyMap, graph: TopoGraph, pairs, n_pairs: int, budget_s: float) -> tuple[float, int]:
-    """Extrapolated seconds of the baseline for all pairs and edges; and how many pairs were timed."""
+def smooth_length(blocked: list, path: list) -> float:
+    """Greedy line-of-sight smoothing of a cell path: from the current cell, jump to the farthest
+    later cell in sight (Bresenham, tried from the end backwards); the jumps' summed length."""
+    if not path:
+        return math.inf
+    total, i = 0.0, 0
+    while i < len(path) - 1:
+        j = len(path) - 1
+        while j > i + 1 and bresenham_blocked(blocked, path[i][::-1], path[j][::-1]):
+            j -= 1
+        total += math.dist(path[i], path[j])
+        i = j
+    return total
+
+
+def baseline_seconds(m: OccupancyMap, graph: TopoGraph, pairs, n_pairs: int,
+                     budget_s: float) -> tuple[float, float, int]:
+    """Extrapolated seconds of the baseline for all pairs and edges, A* only and A* + smoothing;
+    and how many pairs were timed."""
     blocked = (m.grid != 0).tolist()
     blocked_np = m.grid != 0
     uv = m.world_to_cell_continuous(graph.positions[:, :2])
@@ -190,13 +222,18 @@ def baseline_seconds(m: OccupancyMap, graph: TopoGraph, pairs, n_pairs: int, bud
     t_edges = (time.perf_counter() - t0) / len(sample_edges) * graph.num_edges
     starts = m.world_to_cell(pairs.starts)
     goals = m.world_to_cell(pairs.goals)
-    t0 = time.perf_counter()
+    t_astar = t_smooth = 0.0
     done = 0
-    while done < n_pairs and (time.perf_counter() - t0 < budget_s or done == 0):
-        astar8(blocked, tuple(starts[done]), tuple(goals[done]))
+    while done < n_pairs and (t_astar + t_smooth < budget_s or done == 0):
+        t0 = time.perf_counter()
+        path = astar8(blocked, tuple(starts[done]), tuple(goals[done]))
+        t1 = time.perf_counter()
+        smooth_length(blocked, path)
+        t_astar += t1 - t0
+        t_smooth += time.perf_counter() - t1
         done += 1
-    t_pairs = (time.perf_counter() - t0) / done * n_pairs
-    return t_edges + t_pairs, done
+    a_only = t_edges + t_astar / done * n_pairs
+    return a_only, a_only + t_smooth / done * n_pairs, done
 
 
 def _timed(f, *args):
@@ -220,29 +257,39 @@ def ground_truth_stages(m: OccupancyMap, pairs) -> None:
 
 
 def run(name: str, m: OccupancyMap, n_vertices: int, n_edges: int, n_pairs: int, budget_s: float,
-        stages: bool = False) -> None:
+        stages: bool = False, threads: tuple = ()) -> None:
+    import numba
+
     graph = random_graph(m, n_vertices, n_edges)
     cfg = EvalConfig(nav_pairs=n_pairs, run_height_sweep="never")
     evaluate(graph, m, config=cfg.replace(nav_pairs=5))  # compile / load the kernels outside the timing
-    times, cpus = [], []
-    for _ in range(3):
-        t0, c0 = time.perf_counter(), time.process_time()
-        result = evaluate(graph, m, config=cfg)
-        times.append(time.perf_counter() - t0)
-        cpus.append(time.process_time() - c0)
-    best = min(times)
     print(f"\n== {name}: {m.width}x{m.height} cells at {m.resolution} m, {graph.num_vertices} vertices, "
           f"{graph.num_edges} edges, {n_pairs} pairs")
+    default = numba.get_num_threads()
+    rows = {}
+    for t in threads or (default,):  # the thread counts alternate, run after run
+        for _ in range(3):
+            numba.set_num_threads(t)
+            t0, c0 = time.perf_counter(), time.process_time()
+            result = evaluate(graph, m, config=cfg)
+            rows.setdefault(t, []).append((time.perf_counter() - t0, time.process_time() - c0))
+    numba.set_num_threads(default)
     for k, v in result.timings.items():
         print(f"  {k:<24} {v:8.3f} s")
-    print(f"  whole evaluation (best of 3) {best:.3f} s wall, {min(cpus):.3f} s CPU "
-          f"(runs: {', '.join(f'{t:.3f}' for t in times)} s wall)")
+    for t, runs in rows.items():
+        print(f"  whole evaluation, {t} thread(s) (best of 3): {min(r[0] for r in runs):.3f} s wall, "
+              f"{min(r[1] for r in runs):.3f} s CPU (runs: {', '.join(f'{r[0]:.3f}' for r in runs)} s wall)")
+    times, cpus = [r[0] for r in rows[max(rows)]], [r[1] for r in rows[max(rows)]]
+    best = min(times)
     print("  values: " + ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in result.values.items()))
     c0 = time.process_time()
-    base, timed = baseline_seconds(m, graph, result.details["pairs"], n_pairs, budget_s)
-    print(f"  baseline (8-connected A* per pair, Bresenham per edge): {base:.1f} s extrapolated "
-          f"from {timed} pairs = {base / n_pairs:.3f} s per pair ({time.process_time() - c0:.1f} s CPU timed)")
-    print(f"  speed-up: {base / best:,.0f}x wall, {base / min(cpus):,.0f}x CPU")
+    base, smoothed, timed = baseline_seconds(m, graph, result.details["pairs"], n_pairs, budget_s)
+    print(f"  baseline A* only (8-connected A* per pair, Bresenham per edge): {base:.1f} s extrapolated "
+          f"from {timed} pairs = {base / n_pairs:.3f} s per pair")
+    print(f"  baseline A* + smoothing (the authors' evaluator): {smoothed:.1f} s = {smoothed / n_pairs:.3f} s per "
+          f"pair ({time.process_time() - c0:.1f} s CPU timed)")
+    print(f"  speed-up vs A* only: {base / best:,.0f}x wall, {base / min(cpus):,.0f}x CPU; "
+          f"vs A* + smoothing: {smoothed / best:,.0f}x wall, {smoothed / min(cpus):,.0f}x CPU")
     if stages:
         ground_truth_stages(m, result.details["pairs"])
 
@@ -255,26 +302,34 @@ def main() -> None:
     ap.add_argument("--stages", action="store_true",
                     help="also time the ground-truth stages (graph, landmarks, searches)")
     ap.add_argument("--budget", type=float, default=20.0, help="seconds to spend timing the baseline per floor")
+    ap.add_argument("--threads", default="", help="thread counts to time the evaluation with, e.g. 1,2 "
+                    "(default: numba's; the ratios use the largest)")
+    ap.add_argument("--only", default="", help="with --real: only the maps whose name contains this")
     args = ap.parse_args()
+    threads = tuple(int(t) for t in args.threads.split(",") if t)
     import numba
 
     print(f"numba threads: {numba.get_num_threads()}")
     if args.slam:
-        run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages)
+        run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages, threads)
         return
     if not args.real:
-        run("small map", office_floor(600, 300, 0.05, seed=1), 500, 1000, 1000, args.budget, args.stages)
+        run("small map", office_floor(600, 300, 0.05, seed=1), 500, 1000, 1000, args.budget, args.stages, threads)
     if args.small:
         return
     if not args.real:
-        run("large office floor", office_floor(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages)
-        run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages)
-    for name, m in (("Willow Garage (gmapping, greys not free)", willow_map()),
-                    ("ACES3 from scans, 0.1 m", aces_map(0.1)), ("ACES3 from scans, 0.05 m", aces_map(0.05))):
+        run("large office floor", office_floor(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages, threads)
+        run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages, threads)
+    for name, make in (("Willow Garage (gmapping, greys not free)", willow_map),
+                       ("ACES3 from scans, 0.1 m", lambda: aces_map(0.1)),
+                       ("ACES3 from scans, 0.05 m", lambda: aces_map(0.05))):
+        if args.only and args.only not in name:
+            continue
+        m = make()
         if m is None:
             print(f"\n== {name}: skipped (../shared/data is not present)")
             continue
-        run(name, m, 620, 1200, 1000, args.budget, args.stages)
+        run(name, m, 620, 1200, 1000, args.budget, args.stages, threads)
 
 
 if __name__ == "__main__":

@@ -194,3 +194,33 @@ def test_graph_built_in_small_blocks_with_little_room_is_the_same(monkeypatch):
     assert len(whole.indices) > 4 * len(whole.corners)  # many corners overflow the room of 2
     for name in ("indptr", "indices", "weights"):
         assert np.array_equal(getattr(whole, name), getattr(small, name))
+
+
+@pytest.mark.parametrize("kind", ["speckle", "jagged", "staircase"])
+def test_pairs_sharing_scratch_or_threads_give_the_same_lengths(kind):
+    """Many pairs through one chunk's scratch arrays (each pair resets what it touched), one pair
+    per chunk, and 1 or 2 threads: the same lengths to the bit, and the reference's."""
+    import numba
+
+    rng = np.random.default_rng(11)
+    g = grid(rng, 9, 9, kind)
+    world = GridWorld(OccupancyMap(g, 1.0))
+    vg = world.visibility_graph()
+    lm = v.landmarks(*vg.csr, 4)
+    starts, goals = points(rng, g, 80), points(rng, g, 80)
+    args = (vg.blocked, vg.clear, vg.idx, vg.corners, vg.quad, vg.narrow, vg.wide, vg.lattice, *vg.csr, lm,
+            starts, goals)
+    shared = v.pair_shortest_paths(*args, 1)
+    alone = v.pair_shortest_paths(*args, len(starts))
+    assert np.array_equal(shared, alone)
+    threads = numba.get_num_threads()
+    try:
+        for t in {1, min(2, numba.config.NUMBA_NUM_THREADS)}:
+            numba.set_num_threads(t)
+            assert np.array_equal(vg.shortest_paths(lm, starts, goals), shared)
+    finally:
+        numba.set_num_threads(threads)
+    r = Reference(g)
+    for k in range(0, len(starts), 8):
+        want = r.length(starts[k], goals[k])
+        assert (math.isinf(shared[k]) and math.isinf(want)) or abs(shared[k] - want) < 1e-9

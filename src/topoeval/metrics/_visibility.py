@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -610,7 +611,7 @@ def _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, ex, ey, stam
 
 @njit(cache=True, parallel=True)
 def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, lm,
-                        starts, goals):
+                        starts, goals, chunks):
     """Exact any-angle shortest path length for each (start, goal) pair (cell units; inf if none).
 
     A* on the visibility graph (CSR: indptr, indices, weights) of the convex corners, going on
@@ -630,154 +631,205 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
     scan lists that are tangent towards it, and the c-x-g ways. Both bounds are consistent along
     graph edges and these last steps, so the first time a corner is settled its distance is final,
     and the search is exact.
+
+    Each pair is independent: the pairs are dealt round a few chunks run in parallel (numba's
+    threads), each with its own scratch arrays that a pair leaves as it found them (it resets only
+    the entries it touched), and each result is written at its pair's index, so the lengths do not
+    depend on the number of threads or of `chunks` (a few per thread, for balance).
     """
     n = corners.shape[0]
     m = starts.shape[0]
-    nl = lm.shape[1]
     out = np.full(m, np.inf)
-    for i in prange(m):
-        sx, sy = starts[i, 0], starts[i, 1]
-        gx, gy = goals[i, 0], goals[i, 1]
-        if not segment_blocked_fast(blocked, clear, sx, sy, gx, gy):
-            out[i] = math.sqrt((gx - sx) ** 2 + (gy - sy) ** 2)
-            continue
-        if n == 0:
-            continue
-        stamp = np.zeros(n, np.int64)
-        cand_s, sure_s = scan_candidates(idx, sx, sy, -1, stamp, 1)
-        cand_g, sure_g = scan_candidates(idx, gx, gy, -1, stamp, 2)
-        if cand_s.shape[0] == 0 or cand_g.shape[0] == 0:
-            continue
-        # stamp 2 marks the goal's candidates, 3 those its scan is sure about
-        dg = np.full(nl, np.inf)
-        for j in range(cand_g.shape[0]):
-            c = cand_g[j]
-            stamp[c] = 3 if sure_g[j] else 2
-            cx, cy = corners[c, 0], corners[c, 1]
-            if _tangent(quad[c], gx - cx, gy - cy):
-                r = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
-                for k in range(nl):
-                    if lm[c, k] + r < dg[k]:
-                        dg[k] = lm[c, k] + r
-        # the ways off the graph next to the start and the goal
-        sp_s = _specials(lattice, corners, quad, narrow, wide, sx, sy)
-        sp_g = _specials(lattice, corners, quad, narrow, wide, gx, gy)
-        via_s = np.empty(0, np.int64)  # start joins: corner, through x, length
-        via_sx = np.empty(0, np.int64)
-        via_sd = np.empty(0)
-        gnext = np.empty(0, np.int64)  # goal ways c-x-g, sorted by c
-        gvia = np.empty(0, np.int64)
-        glen = np.empty(0)
-        gfirst = np.full(n if sp_g.shape[0] else 0, -1, np.int64)
-        if sp_s.shape[0] or sp_g.shape[0]:
-            stamp2 = np.zeros(n, np.int64)
-            for j in range(sp_s.shape[0]):
-                x = sp_s[j]
-                if segment_blocked_fast(blocked, clear, sx, sy, corners[x, 0], corners[x, 1]):
-                    continue
-                ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, sx, sy, stamp2, j + 1)
-                d0 = math.sqrt((sx - corners[x, 0]) ** 2 + (sy - corners[x, 1]) ** 2)
-                via_s = np.concatenate((via_s, ids))
-                via_sx = np.concatenate((via_sx, np.full(ids.shape[0], x, np.int64)))
-                via_sd = np.concatenate((via_sd, d0 + lens))
-            for j in range(sp_g.shape[0]):
-                x = sp_g[j]
-                if segment_blocked_fast(blocked, clear, gx, gy, corners[x, 0], corners[x, 1]):
-                    continue
-                ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, gx, gy, stamp2,
-                                       sp_s.shape[0] + j + 1)
-                d0 = math.sqrt((gx - corners[x, 0]) ** 2 + (gy - corners[x, 1]) ** 2)
-                gnext = np.concatenate((gnext, ids))
-                gvia = np.concatenate((gvia, np.full(ids.shape[0], x, np.int64)))
-                glen = np.concatenate((glen, d0 + lens))
-            order = np.argsort(gnext)
-            gnext, gvia, glen = gnext[order], gvia[order], glen[order]
-            for j in range(gnext.shape[0] - 1, -1, -1):
-                gfirst[gnext[j]] = j
-                for k in range(nl):
-                    if lm[gnext[j], k] + glen[j] < dg[k]:
-                        dg[k] = lm[gnext[j], k] + glen[j]
-        hc = np.full(n, -1.0)
-        nd_ = cand_s.shape[0]
-        ns = nd_ + via_s.shape[0]
-        js = np.concatenate((cand_s, via_s))
-        jp = np.concatenate((np.full(nd_, -1, np.int64), via_sx))
-        ds = np.empty(ns)
-        fs = np.empty(ns)
-        for j in range(ns):
-            c = js[j]
-            cx, cy = corners[c, 0], corners[c, 1]
-            ds[j] = math.sqrt((sx - cx) ** 2 + (sy - cy) ** 2) if j < nd_ else via_sd[j - nd_]
-            fs[j] = ds[j] + _bound(lm, dg, hc, c, gx, gy, cx, cy)
-        order = np.argsort(fs)
-        nxt = 0  # next start candidate in `order`
-        dist = np.full(n, np.inf)
-        pred = np.full(n, -1, np.int64)  # -1: the start
-        done = np.zeros(n, dtype=np.bool_)
-        cap = indices.shape[0] + ns + 1
-        hk = np.empty(cap, dtype=np.float64)
-        hv = np.empty(cap, dtype=np.int64)
-        size = 0
-        best = np.inf
-        while True:
-            top = hk[0] if size > 0 else np.inf
-            # join the start to candidates that could come before the heap's top
-            while nxt < ns:
-                j = order[nxt]
-                c = js[j]
-                f = fs[j]
-                if f > top or f >= best:
-                    break
-                nxt += 1
-                if f == np.inf or ds[j] >= dist[c]:
-                    continue
-                if j >= nd_ or (_tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]) and
-                                _visible(blocked, clear, sx, sy, corners[c, 0], corners[c, 1], sure_s[j])):
-                    dist[c] = ds[j]
-                    pred[c] = jp[j]
-                    size = _heap_push(hk, hv, size, f, c)
-                    top = hk[0]
-            if size == 0:
-                break
-            f, c, size = _heap_pop(hk, hv, size)
-            if f >= best:
-                break
-            if done[c]:
-                continue
-            done[c] = True
-            dc = dist[c]
-            cx, cy = corners[c, 0], corners[c, 1]
-            p = pred[c]
-            ix = cx - (sx if p < 0 else corners[p, 0])
-            iy = cy - (sy if p < 0 else corners[p, 1])
-            qc = quad[c]
-            if stamp[c] >= 2:
-                hg = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
-                if dc + hg < best and _tangent(qc, gx - cx, gy - cy) and _taut(qc, ix, iy, gx - cx, gy - cy):
-                    if _visible(blocked, clear, gx, gy, cx, cy, stamp[c] == 3):
-                        best = dc + hg
-            if gfirst.shape[0] and gfirst[c] >= 0:
-                j = gfirst[c]
-                while j < gnext.shape[0] and gnext[j] == c:
-                    x = gvia[j]
-                    if dc + glen[j] < best and _taut(qc, ix, iy, corners[x, 0] - cx, corners[x, 1] - cy):
-                        best = dc + glen[j]
-                    j += 1
-            for e in range(indptr[c], indptr[c + 1]):
-                nb = indices[e]
-                if done[nb]:
-                    continue
-                nd = dc + weights[e]
-                if nd < dist[nb]:
-                    bx, by = corners[nb, 0], corners[nb, 1]
-                    if _taut(qc, ix, iy, bx - cx, by - cy):
-                        h = _bound(lm, dg, hc, nb, gx, gy, bx, by)
-                        if h < np.inf:
-                            dist[nb] = nd
-                            pred[nb] = c
-                            size = _heap_push(hk, hv, size, nd + h, nb)
-        out[i] = best
+    chunks = max(1, min(m, chunks))
+    for t in prange(chunks):
+        # scratch: stamp, stamp2 (tags), dist, pred, done, hc, gfirst; every pair leaves them clean
+        ws = (np.zeros(n, np.int64), np.zeros(n, np.int64), np.full(n, np.inf), np.full(n, -1, np.int64),
+              np.zeros(n, np.bool_), np.full(n, -1.0), np.full(n, -1, np.int64))
+        hk = np.empty(4096, np.float64)
+        hv = np.empty(4096, np.int64)
+        q = 0
+        for i in range(t, m, chunks):
+            q += 1
+            out[i], hk, hv = _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices,
+                                       weights, lm, starts[i, 0], starts[i, 1], goals[i, 0], goals[i, 1], q, ws,
+                                       hk, hv)
     return out
+
+
+@njit(cache=True, inline="always")
+def _note(hc, touched, nt, c):
+    """Record corner c as touched by this pair (before its bound is first cached in hc)."""
+    if hc[c] < 0.0:
+        if nt == touched.shape[0]:
+            touched = _grow(touched, nt)
+        touched[nt] = c
+        nt += 1
+    return touched, nt
+
+
+@njit(cache=True, inline="always")
+def _push(hk, hv, size, key, val):
+    if size == hk.shape[0]:
+        hk = _grow(hk, size)
+        hv = _grow(hv, size)
+    return hk, hv, _heap_push(hk, hv, size, key, val)
+
+
+@njit(cache=True)
+def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, lm,
+              sx, sy, gx, gy, q, ws, hk, hv):
+    """`pair_shortest_paths` for one pair, the q-th (from 1) of its chunk, with the chunk's scratch
+    ws and heap (hk, hv). Returns (length, hk, hv): the heap grown if it had to be.
+
+    Scan tags are unique to the pair (8 q + 1.. in stamp, 32 q + 1.. in stamp2), so stamps need no
+    reset; dist, pred, done and hc are reset for the corners whose bound the pair cached (every
+    corner it gave a distance), gfirst for its goal ways."""
+    stamp, stamp2, dist, pred, done, hc, gfirst = ws
+    n = corners.shape[0]
+    nl = lm.shape[1]
+    if not segment_blocked_fast(blocked, clear, sx, sy, gx, gy):
+        return math.sqrt((gx - sx) ** 2 + (gy - sy) ** 2), hk, hv
+    if n == 0:
+        return np.inf, hk, hv
+    tag = 8 * q
+    cand_s, sure_s = scan_candidates(idx, sx, sy, -1, stamp, tag + 1)
+    cand_g, sure_g = scan_candidates(idx, gx, gy, -1, stamp, tag + 2)
+    if cand_s.shape[0] == 0 or cand_g.shape[0] == 0:
+        return np.inf, hk, hv
+    # tag + 3 marks the goal's candidates, tag + 4 those its scan is sure about
+    dg = np.full(nl, np.inf)
+    for j in range(cand_g.shape[0]):
+        c = cand_g[j]
+        stamp[c] = tag + 4 if sure_g[j] else tag + 3
+        cx, cy = corners[c, 0], corners[c, 1]
+        if _tangent(quad[c], gx - cx, gy - cy):
+            r = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
+            for k in range(nl):
+                if lm[c, k] + r < dg[k]:
+                    dg[k] = lm[c, k] + r
+    # the ways off the graph next to the start and the goal
+    sp_s = _specials(lattice, corners, quad, narrow, wide, sx, sy)
+    sp_g = _specials(lattice, corners, quad, narrow, wide, gx, gy)
+    via_s = np.empty(0, np.int64)  # start joins: corner, through x, length
+    via_sx = np.empty(0, np.int64)
+    via_sd = np.empty(0)
+    gnext = np.empty(0, np.int64)  # goal ways c-x-g, sorted by c
+    gvia = np.empty(0, np.int64)
+    glen = np.empty(0)
+    if sp_s.shape[0] or sp_g.shape[0]:
+        for j in range(sp_s.shape[0]):
+            x = sp_s[j]
+            if segment_blocked_fast(blocked, clear, sx, sy, corners[x, 0], corners[x, 1]):
+                continue
+            ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, sx, sy, stamp2,
+                                   32 * q + j + 1)
+            d0 = math.sqrt((sx - corners[x, 0]) ** 2 + (sy - corners[x, 1]) ** 2)
+            via_s = np.concatenate((via_s, ids))
+            via_sx = np.concatenate((via_sx, np.full(ids.shape[0], x, np.int64)))
+            via_sd = np.concatenate((via_sd, d0 + lens))
+        for j in range(sp_g.shape[0]):
+            x = sp_g[j]
+            if segment_blocked_fast(blocked, clear, gx, gy, corners[x, 0], corners[x, 1]):
+                continue
+            ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, gx, gy, stamp2,
+                                   32 * q + sp_s.shape[0] + j + 1)
+            d0 = math.sqrt((gx - corners[x, 0]) ** 2 + (gy - corners[x, 1]) ** 2)
+            gnext = np.concatenate((gnext, ids))
+            gvia = np.concatenate((gvia, np.full(ids.shape[0], x, np.int64)))
+            glen = np.concatenate((glen, d0 + lens))
+        order = np.argsort(gnext)
+        gnext, gvia, glen = gnext[order], gvia[order], glen[order]
+        for j in range(gnext.shape[0] - 1, -1, -1):
+            gfirst[gnext[j]] = j
+            for k in range(nl):
+                if lm[gnext[j], k] + glen[j] < dg[k]:
+                    dg[k] = lm[gnext[j], k] + glen[j]
+    ng = gnext.shape[0]
+    touched = np.empty(256, np.int64)
+    nt = 0
+    nd_ = cand_s.shape[0]
+    ns = nd_ + via_s.shape[0]
+    js = np.concatenate((cand_s, via_s))
+    jp = np.concatenate((np.full(nd_, -1, np.int64), via_sx))
+    ds = np.empty(ns)
+    fs = np.empty(ns)
+    for j in range(ns):
+        c = js[j]
+        cx, cy = corners[c, 0], corners[c, 1]
+        ds[j] = math.sqrt((sx - cx) ** 2 + (sy - cy) ** 2) if j < nd_ else via_sd[j - nd_]
+        touched, nt = _note(hc, touched, nt, c)
+        fs[j] = ds[j] + _bound(lm, dg, hc, c, gx, gy, cx, cy)
+    order = np.argsort(fs)
+    nxt = 0  # next start candidate in `order`
+    size = 0
+    best = np.inf
+    while True:
+        top = hk[0] if size > 0 else np.inf
+        # join the start to candidates that could come before the heap's top
+        while nxt < ns:
+            j = order[nxt]
+            c = js[j]
+            f = fs[j]
+            if f > top or f >= best:
+                break
+            nxt += 1
+            if f == np.inf or ds[j] >= dist[c]:
+                continue
+            if j >= nd_ or (_tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]) and
+                            _visible(blocked, clear, sx, sy, corners[c, 0], corners[c, 1], sure_s[j])):
+                dist[c] = ds[j]
+                pred[c] = jp[j]
+                hk, hv, size = _push(hk, hv, size, f, c)
+                top = hk[0]
+        if size == 0:
+            break
+        f, c, size = _heap_pop(hk, hv, size)
+        if f >= best:
+            break
+        if done[c]:
+            continue
+        done[c] = True
+        dc = dist[c]
+        cx, cy = corners[c, 0], corners[c, 1]
+        p = pred[c]
+        ix = cx - (sx if p < 0 else corners[p, 0])
+        iy = cy - (sy if p < 0 else corners[p, 1])
+        qc = quad[c]
+        if stamp[c] >= tag + 3:
+            hg = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
+            if dc + hg < best and _tangent(qc, gx - cx, gy - cy) and _taut(qc, ix, iy, gx - cx, gy - cy):
+                if _visible(blocked, clear, gx, gy, cx, cy, stamp[c] == tag + 4):
+                    best = dc + hg
+        if ng and gfirst[c] >= 0:
+            j = gfirst[c]
+            while j < ng and gnext[j] == c:
+                x = gvia[j]
+                if dc + glen[j] < best and _taut(qc, ix, iy, corners[x, 0] - cx, corners[x, 1] - cy):
+                    best = dc + glen[j]
+                j += 1
+        for e in range(indptr[c], indptr[c + 1]):
+            nb = indices[e]
+            if done[nb]:
+                continue
+            nd = dc + weights[e]
+            if nd < dist[nb]:
+                bx, by = corners[nb, 0], corners[nb, 1]
+                if _taut(qc, ix, iy, bx - cx, by - cy):
+                    touched, nt = _note(hc, touched, nt, nb)
+                    h = _bound(lm, dg, hc, nb, gx, gy, bx, by)
+                    if h < np.inf:
+                        dist[nb] = nd
+                        pred[nb] = c
+                        hk, hv, size = _push(hk, hv, size, nd + h, nb)
+    for j in range(nt):  # leave the scratch as it was found
+        c = touched[j]
+        dist[c] = np.inf
+        pred[c] = -1
+        done[c] = False
+        hc[c] = -1.0
+    for j in range(ng):
+        gfirst[gnext[j]] = -1
+    return best, hk, hv
 
 
 # --- the whole graph ------------------------------------------------------------------------------
@@ -830,4 +882,5 @@ class VisibilityGraph:
         """`pair_shortest_paths` for (N, 2) starts and goals in cells, with landmark distances lm."""
         return pair_shortest_paths(self.blocked, self.clear, self.idx, self.corners, self.quad, self.narrow,
                                    self.wide, self.lattice, self.indptr, self.indices, self.weights, lm,
-                                   np.ascontiguousarray(starts, np.float64), np.ascontiguousarray(goals, np.float64))
+                                   np.ascontiguousarray(starts, np.float64), np.ascontiguousarray(goals, np.float64),
+                                   4 * numba.get_num_threads())
