@@ -69,6 +69,37 @@ def _first_per_voxel(lin, hit, stamp, frame_id):  # pragma: no cover - compiled
     return keep
 
 
+@numba.njit(cache=True, nogil=True)
+def _cell_range(ends, origin, voxel):  # pragma: no cover - compiled
+    """Smallest and largest (row, col) cell of the points' and the origin's x, y, in one pass."""
+    r, c = math.floor(origin[1] / voxel), math.floor(origin[0] / voxel)
+    lo = np.array([r, c], np.int64)
+    hi = lo.copy()
+    for k in range(ends.shape[0]):
+        r, c = math.floor(ends[k, 1] / voxel), math.floor(ends[k, 0] / voxel)
+        lo[0], lo[1] = min(lo[0], r), min(lo[1], c)
+        hi[0], hi[1] = max(hi[0], r), max(hi[1], c)
+    return lo, hi
+
+
+@numba.njit(cache=True, nogil=True)
+def _voxel_codes(ends, voxel, row0, col0, zv, nx, nz):  # pragma: no cover - compiled
+    """`to_voxels` of the points and each one's end-voxel code (layer clipped to [-1, nz]), with
+    the smallest and largest code: the same operations in the same order as the array version."""
+    v = np.empty((ends.shape[0], 3))
+    lin = np.empty(ends.shape[0], np.int64)
+    lo, hi = np.iinfo(np.int64).max, np.iinfo(np.int64).min
+    for k in range(ends.shape[0]):
+        a = ends[k, 0] / voxel - col0
+        b = ends[k, 1] / voxel - row0
+        c = ends[k, 2] / voxel - zv
+        v[k, 0], v[k, 1], v[k, 2] = a, b, c
+        code = (math.floor(b) * nx + math.floor(a)) * (nz + 2) + min(max(math.floor(c), -1), nz)
+        lin[k] = code
+        lo, hi = min(lo, code), max(hi, code)
+    return v, lin, lo, hi
+
+
 class GrowingVoxels:
     """Log-odds voxels, (ny, nx, nz) float32, over heights [z0, z0 + nz * voxel); unobserved voxels are 0."""
 
@@ -122,17 +153,15 @@ class GrowingVoxels:
 
     def integrate(self, origin: np.ndarray, ends: np.ndarray, hit: np.ndarray) -> None:
         """Rays from the world point `origin` (3,) to each of the (K, 3) world points; `hit` marks returns."""
-        ends = np.asarray(ends, np.float64).reshape(-1, 3)
-        allp = np.vstack([ends[:, :2], np.asarray(origin, np.float64)[None, :2]])
-        cells = np.floor(allp / self.voxel).astype(np.int64)[:, ::-1]
-        self._fit(cells.min(axis=0) - 1, cells.max(axis=0) + 1)
-        v = self.to_voxels(ends)
+        ends = np.ascontiguousarray(ends, np.float64).reshape(-1, 3)
+        lo, hi = _cell_range(ends, np.asarray(origin, np.float64), self.voxel)
+        self._fit(lo - 1, hi + 1)
         # one ray per end voxel: a return wins over a free end
-        key = np.floor(v).astype(np.int64)
-        lin = (key[:, 1] * self.shape[1] + key[:, 0]) * (self.nz + 2) + np.clip(key[:, 2], -1, self.nz)
+        v, lin, lmin, lmax = _voxel_codes(ends, self.voxel, float(self.offset[0]), float(self.offset[1]),
+                                          self.z0 / self.voxel, self.shape[1], self.nz)
         hit = np.ascontiguousarray(np.asarray(hit, bool))
         size = self.shape[0] * self.shape[1] * (self.nz + 2) + 1
-        if len(lin) and (lin.min() < -1 or lin.max() >= size - 1):
+        if len(lin) and (lmin < -1 or lmax >= size - 1):
             raise AssertionError("an end voxel lies outside the grown map")  # _fit keeps a margin: cannot happen
         if len(self._stamp) != size:
             self._stamp = np.zeros(size, np.int32)

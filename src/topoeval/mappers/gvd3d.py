@@ -136,12 +136,18 @@ def _gvd(free, fi, fj, fk, dmin, dmax, cos_thr, min_basis, offs):  # pragma: no 
 
 @numba.njit(cache=True, nogil=True)
 def _bin_links(shape, gi, gj, gk, code, inner, ncode, fwd):  # pragma: no cover - compiled
-    """Codes a * ncode + b (a < b) of bins whose GVD voxels touch, at least one of the two an inner bin."""
+    """Codes a * ncode + b (a < b) of bins whose GVD voxels touch, at least one of the two an inner bin.
+
+    Each code once where a table of all pairs is small (tens of GVD voxel pairs per bin pair),
+    else repeated: the caller takes the unique codes either way.
+    """
     ny, nx, nz = shape[0], shape[1], shape[2]
     lab = np.full((ny, nx, nz), -1, np.int64)
     for n in range(gi.shape[0]):
         lab[gi[n], gj[n], gk[n]] = n
     out = np.empty(gi.shape[0] * fwd.shape[0], np.int64)
+    once = ncode * ncode <= 1 << 22
+    seen = np.zeros(ncode * ncode if once else 0, np.bool_)
     m = 0
     for n in range(gi.shape[0]):
         for o in range(fwd.shape[0]):
@@ -152,9 +158,53 @@ def _bin_links(shape, gi, gj, gk, code, inner, ncode, fwd):  # pragma: no cover 
             if q < 0 or code[q] == code[n] or not (inner[n] or inner[q]):
                 continue
             u, v = min(code[n], code[q]), max(code[n], code[q])
+            if once:
+                if seen[u * ncode + v]:
+                    continue
+                seen[u * ncode + v] = True
             out[m] = u * ncode + v
             m += 1
     return out[:m]
+
+
+@numba.njit(cache=True, nogil=True)
+def _gvd_voxels(gvd, fi, fj, fk, voxel):  # pragma: no cover - compiled
+    """np.nonzero(gvd) and each voxel's clearance in metres (the distance to its feature)."""
+    ny, nx, nz = gvd.shape
+    n = 0
+    for i in range(ny):
+        for j in range(nx):
+            for k in range(nz):
+                n += gvd[i, j, k]
+    gi, gj, gk = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64)
+    clear = np.empty(n)
+    n = 0
+    for i in range(ny):
+        for j in range(nx):
+            for k in range(nz):
+                if gvd[i, j, k]:
+                    gi[n], gj[n], gk[n] = i, j, k
+                    a, b, c = fi[i, j, k] - i, fj[i, j, k] - j, fk[i, j, k] - k
+                    clear[n] = math.sqrt(float(a * a + b * b + c * c)) * voxel
+                    n += 1
+    return gi, gj, gk, clear
+
+
+@numba.njit(cache=True, nogil=True)
+def _best_per_bin(code, inner, clear, ncode):  # pragma: no cover - compiled
+    """Per inner bin, in code order, the voxel of largest clearance (the first of equals)."""
+    best = np.full(ncode, -1, np.int64)
+    for n in range(code.shape[0]):
+        if inner[n]:
+            b = best[code[n]]
+            if b < 0 or clear[n] > clear[b]:
+                best[code[n]] = n
+    m = 0
+    for c in range(ncode):
+        if best[c] >= 0:
+            best[m] = best[c]
+            m += 1
+    return best[:m]
 
 
 def _sensor_height(points: np.ndarray, given: float | None) -> float:
@@ -235,7 +285,7 @@ class Gvd3dMapper(Mapper):
         fi, fj, fk = feature_transform(occ)  # SciPy's EDT indices, exactly, compiled
         cos_thr = math.cos(math.radians(p.basis_angle))
         gvd = _gvd(free, fi, fj, fk, p.min_clearance / p.voxel, p.max_clearance / p.voxel, cos_thr, p.min_basis, _OFFS)
-        gi, gj, gk = np.nonzero(gvd)
+        gi, gj, gk, clear = _gvd_voxels(gvd, fi, fj, fk, p.voxel)
         # bins of the place grid (world-aligned, so keys are stable between updates)
         centres = vox.centres(gi + i0, gj + j0, gk)
         keys = np.floor(np.column_stack([centres[:, 0], centres[:, 1], centres[:, 2] - self._floor_z]) / p.place_spacing).astype(np.int64)
@@ -251,29 +301,20 @@ class Gvd3dMapper(Mapper):
             self._graph = None
             return
         inner = (keys[:, 0] > bx[0]) & (keys[:, 0] < bx[1]) & (keys[:, 1] > by[0]) & (keys[:, 1] < by[1])
-        clear = np.sqrt(((fi[gi, gj, gk] - gi) ** 2 + (fj[gi, gj, gk] - gj) ** 2
-                         + (fk[gi, gj, gk] - gk) ** 2).astype(np.float64)) * p.voxel
-        # one place per inner bin: its voxel of largest clearance
-        sel = np.flatnonzero(inner)
-        if len(sel):
-            kk = keys[sel]
-            order = np.lexsort((-clear[sel], kk[:, 2], kk[:, 1], kk[:, 0]))
-            ks = kk[order]
-            lead = np.ones(len(ks), bool)
-            lead[1:] = np.any(ks[1:] != ks[:-1], axis=1)
-            best = sel[order[lead]]
-            for b in best:
-                key = (int(keys[b, 0]), int(keys[b, 1]), int(keys[b, 2]))
-                self.places[key] = [self._next_id, float(centres[b, 0]), float(centres[b, 1]), float(centres[b, 2]),
-                                    float(clear[b]), float(t)]
-                self._next_id += 1
-                self._columns.setdefault(key[:2], set()).add(key)
-                self.adj.setdefault(key, set())
-        # edges: GVD voxels touching across two bins link the bins' places
+        # bin codes: their order is the keys' lexicographic order
         kmin = keys.min(axis=0)
         span = keys.max(axis=0) - kmin + 1
         code = ((keys[:, 0] - kmin[0]) * span[1] + (keys[:, 1] - kmin[1])) * span[2] + (keys[:, 2] - kmin[2])
         ncode = int(span[0] * span[1] * span[2])
+        # one place per inner bin: its voxel of largest clearance, bins in key order
+        for b in _best_per_bin(code, inner, clear, ncode):
+            key = (int(keys[b, 0]), int(keys[b, 1]), int(keys[b, 2]))
+            self.places[key] = [self._next_id, float(centres[b, 0]), float(centres[b, 1]), float(centres[b, 2]),
+                                float(clear[b]), float(t)]
+            self._next_id += 1
+            self._columns.setdefault(key[:2], set()).add(key)
+            self.adj.setdefault(key, set())
+        # edges: GVD voxels touching across two bins link the bins' places
         links = np.unique(_bin_links(np.array(gvd.shape, np.int64), gi, gj, gk, code, inner, ncode, _FORWARD))
         ends = np.concatenate([links // ncode, links % ncode])
         rest, kz = np.divmod(ends, span[2])
