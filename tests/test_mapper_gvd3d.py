@@ -15,7 +15,7 @@ from scipy import ndimage as ndi
 
 from topoeval.mappers._edt import feature_transform
 from topoeval.mappers._voxels import GrowingVoxels, _first_per_voxel, _integrate3
-from topoeval.mappers.gvd3d import _FORWARD, _OFFS, _bin_links, _gvd
+from topoeval.mappers.gvd3d import _FORWARD, _OFFS, _bin_links, _best_per_bin, _gvd, _gvd_voxels, _to_world
 
 
 def first_per_voxel(lin, hit):
@@ -181,3 +181,47 @@ def test_feature_transform_on_a_window_of_walls():
     occ[5:12, 4:10, 6:8] = True  # a table top
     occ[np.random.default_rng(1).random(occ.shape) < 0.3] = False  # holes where nothing was seen
     assert all(np.array_equal(a, b) for a, b in zip(feature_transform(occ), scipy_features(occ)))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_to_world_is_the_array_expression(seed):
+    """Bit for bit: the same operations in the same order as the array version it replaces."""
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(-9, 9, (500, 3))
+    pts[:50, 2] = 3.5  # on the height limit: left out
+    pts[50:60, :2] = [8.0, 0.0]  # on the range limit: kept
+    pts[60, 0] = np.nan
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    x, y, zf, yaw = rng.uniform(-50, 50), rng.uniform(-50, 50), rng.uniform(-1, 1), rng.uniform(-4, 4)
+    c, s = np.cos(yaw), np.sin(yaw)
+    world, lo, hi, first = _to_world(pts, r, 8.0, 3.5, x, y, zf, c, s)
+    kept = pts[(r <= 8.0) & (pts[:, 2] < 3.5)]
+    want = np.column_stack([x + c * kept[:, 0] - s * kept[:, 1], y + s * kept[:, 0] + c * kept[:, 1], zf + kept[:, 2]])
+    assert np.array_equal(world, want) and len(world) < 450
+    assert (lo, hi, first) == (kept[:, 2].min(), kept[:, 2].max(), kept[0, 2])
+    assert all(np.isnan(v) for v in _to_world(pts, r, -1.0, 3.5, x, y, zf, c, s)[1:])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_best_per_bin_is_the_sorted_choice(seed):
+    """Per inner bin, in bin order, the largest clearance, the first of equals: what a stable sort picks."""
+    rng = np.random.default_rng(seed)
+    code = rng.integers(0, 30, 400)
+    inner = rng.random(400) < 0.7
+    clear = rng.integers(0, 5, 400) * 0.1  # many equal clearances
+    sel = np.flatnonzero(inner)
+    order = np.lexsort((-clear[sel], code[sel]))
+    lead = np.ones(len(sel), bool)
+    lead[1:] = code[sel][order][1:] != code[sel][order][:-1]
+    assert _best_per_bin(code, inner, clear, 30).tolist() == sel[order[lead]].tolist()
+
+
+def test_gvd_voxels_and_their_clearance():
+    rng = np.random.default_rng(0)
+    gvd = rng.random((6, 5, 4)) < 0.3
+    fi, fj, fk = (rng.integers(-3, 9, gvd.shape).astype(np.int32) for _ in range(3))
+    gi, gj, gk, clear = _gvd_voxels(gvd, fi, fj, fk, 0.1)
+    want = np.nonzero(gvd)
+    assert all(np.array_equal(a, b) for a, b in zip((gi, gj, gk), want))
+    d2 = (fi[want] - want[0]) ** 2 + (fj[want] - want[1]) ** 2 + (fk[want] - want[2]) ** 2
+    assert np.array_equal(clear, np.sqrt(d2.astype(np.float64)) * 0.1)

@@ -207,12 +207,31 @@ def _best_per_bin(code, inner, clear, ncode):  # pragma: no cover - compiled
     return best[:m]
 
 
-def _sensor_height(points: np.ndarray, given: float | None) -> float:
+@numba.njit(cache=True, nogil=True)
+def _to_world(pts, r, max_range, max_height, x, y, zf, c, s):  # pragma: no cover - compiled
+    """The points within `max_range` (their planar ranges `r`) and below `max_height`, in world
+    coordinates, with the smallest, largest and first of their local heights (NaN when none)."""
+    out = np.empty((pts.shape[0], 3))
+    n = 0
+    lo, hi, first = np.nan, np.nan, np.nan
+    for k in range(pts.shape[0]):
+        p0, p1, p2 = pts[k, 0], pts[k, 1], pts[k, 2]
+        if r[k] <= max_range and p2 < max_height:
+            out[n, 0] = x + c * p0 - s * p1
+            out[n, 1] = y + s * p0 + c * p1
+            out[n, 2] = zf + p2
+            if n == 0:
+                lo, hi, first = p2, p2, p2
+            lo, hi = min(lo, p2), max(hi, p2)
+            n += 1
+    return out[:n], lo, hi, first
+
+
+def _sensor_height(n: int, lo: float, hi: float, first: float, given: float | None) -> float:
     if given is not None:
         return float(given)
-    z = points[:, 2]
-    if len(z) and float(z.max() - z.min()) < 1e-3:
-        return float(z[0])  # a planar scanner: its points lie at its height
+    if n and float(hi - lo) < 1e-3:
+        return float(first)  # a planar scanner: its points lie at its height
     return 0.88
 
 
@@ -245,10 +264,9 @@ class Gvd3dMapper(Mapper):
             self._floor_z = zf
             self.vox = GrowingVoxels(p.voxel, zf - 0.2, p.max_height + 0.2)
         r = np.hypot(pts[:, 0], pts[:, 1])
-        pts = pts[(r <= p.max_range) & (pts[:, 2] < p.max_height)]
-        c, s = math.cos(yaw), math.sin(yaw)
-        world = np.column_stack([x + c * pts[:, 0] - s * pts[:, 1], y + s * pts[:, 0] + c * pts[:, 1], zf + pts[:, 2]])
-        origin = np.array([x, y, zf + _sensor_height(pts, p.sensor_height)])
+        world, lo, hi, first = _to_world(np.ascontiguousarray(pts), r, float(p.max_range), float(p.max_height), x, y,
+                                         zf, math.cos(yaw), math.sin(yaw))
+        origin = np.array([x, y, zf + _sensor_height(len(world), lo, hi, first, p.sensor_height)])
         self.vox.integrate(origin, world, np.ones(len(world), bool))
         self._last = (x, y, frame.timestamp)
         self._since += 1
