@@ -94,34 +94,43 @@ def _gvd(free, fi, fj, fk, dmin, dmax, cos_thr, min_basis, offs):  # pragma: no 
     ny, nx, nz = free.shape
     out = np.zeros(free.shape, np.bool_)
     basis = np.empty((4, 3))
+    # flat indices: a neighbour is a fixed step away, bounds checked only next to the border
+    step = np.empty(offs.shape[0], np.int64)
+    for o in range(offs.shape[0]):
+        step[o] = (offs[o, 0] * nx + offs[o, 1]) * nz + offs[o, 2]
+    Fi, Fj, Fk, Free, Out = fi.ravel(), fj.ravel(), fk.ravel(), free.ravel(), out.ravel()
     for i in range(ny):
         for j in range(nx):
             for k in range(nz):
-                if not free[i, j, k]:
+                n = (i * nx + j) * nz + k
+                if not Free[n]:
                     continue
-                v0 = fi[i, j, k] - i
-                v1 = fj[i, j, k] - j
-                v2 = fk[i, j, k] - k
+                v0 = Fi[n] - i
+                v1 = Fj[n] - j
+                v2 = Fk[n] - k
                 nrm = math.sqrt(float(v0 * v0 + v1 * v1 + v2 * v2))
                 d = np.float32(nrm)
                 if d < dmin or d > dmax:
                     continue
                 basis[0, 0], basis[0, 1], basis[0, 2] = v0 / nrm, v1 / nrm, v2 / nrm
                 count = 1
+                border = i == 0 or j == 0 or k == 0 or i == ny - 1 or j == nx - 1 or k == nz - 1
                 for o in range(offs.shape[0]):
-                    a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
-                    if a < 0 or b < 0 or c < 0 or a >= ny or b >= nx or c >= nz:
-                        continue
-                    w0 = fi[a, b, c] - i
-                    w1 = fj[a, b, c] - j
-                    w2 = fk[a, b, c] - k
+                    if border:
+                        a, b, c = i + offs[o, 0], j + offs[o, 1], k + offs[o, 2]
+                        if a < 0 or b < 0 or c < 0 or a >= ny or b >= nx or c >= nz:
+                            continue
+                    q = n + step[o]
+                    w0 = Fi[q] - i
+                    w1 = Fj[q] - j
+                    w2 = Fk[q] - k
                     m = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
                     if m == 0:
                         continue
                     w0, w1, w2 = w0 / m, w1 / m, w2 / m
                     new = True
-                    for q in range(count):
-                        if basis[q, 0] * w0 + basis[q, 1] * w1 + basis[q, 2] * w2 >= cos_thr:
+                    for e in range(count):
+                        if basis[e, 0] * w0 + basis[e, 1] * w1 + basis[e, 2] * w2 >= cos_thr:
                             new = False
                             break
                     if new:
@@ -130,7 +139,7 @@ def _gvd(free, fi, fj, fk, dmin, dmax, cos_thr, min_basis, offs):  # pragma: no 
                         if count >= min_basis:
                             break
                 if count >= min_basis:
-                    out[i, j, k] = True
+                    Out[n] = True
     return out
 
 
