@@ -642,60 +642,47 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
     out = np.full(m, np.inf)
     chunks = max(1, min(m, chunks))
     for t in prange(chunks):
-        # scratch: stamp, stamp2 (tags), dist, pred, done, hc, gfirst; every pair leaves them clean
+        # scratch: stamp, stamp2 (tags), dist, pred, done, hc, gfirst, touched; each pair leaves them clean
         ws = (np.zeros(n, np.int64), np.zeros(n, np.int64), np.full(n, np.inf), np.full(n, -1, np.int64),
-              np.zeros(n, np.bool_), np.full(n, -1.0), np.full(n, -1, np.int64))
-        hk = np.empty(4096, np.float64)
-        hv = np.empty(4096, np.int64)
+              np.zeros(n, np.bool_), np.full(n, -1.0), np.full(n, -1, np.int64), np.empty(n, np.int64))
+        hk = np.empty(1 << 14, np.float64)
+        hv = np.empty(1 << 14, np.int64)
         q = 0
         for i in range(t, m, chunks):
-            q += 1
-            out[i], hk, hv = _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices,
-                                       weights, lm, starts[i, 0], starts[i, 1], goals[i, 0], goals[i, 1], q, ws,
-                                       hk, hv)
+            while True:  # a pair whose heap runs out of room is searched again with more
+                q += 1
+                d = _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights,
+                              lm, starts[i, 0], starts[i, 1], goals[i, 0], goals[i, 1], q, ws, hk, hv)
+                if d >= 0.0:
+                    break
+                hk = np.empty(4 * hk.shape[0], np.float64)
+                hv = np.empty(4 * hv.shape[0], np.int64)
+            out[i] = d
     return out
-
-
-@njit(cache=True, inline="always")
-def _note(hc, touched, nt, c):
-    """Record corner c as touched by this pair (before its bound is first cached in hc)."""
-    if hc[c] < 0.0:
-        if nt == touched.shape[0]:
-            touched = _grow(touched, nt)
-        touched[nt] = c
-        nt += 1
-    return touched, nt
-
-
-@njit(cache=True, inline="always")
-def _push(hk, hv, size, key, val):
-    if size == hk.shape[0]:
-        hk = _grow(hk, size)
-        hv = _grow(hv, size)
-    return hk, hv, _heap_push(hk, hv, size, key, val)
 
 
 @njit(cache=True)
 def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, lm,
               sx, sy, gx, gy, q, ws, hk, hv):
-    """`pair_shortest_paths` for one pair, the q-th (from 1) of its chunk, with the chunk's scratch
-    ws and heap (hk, hv). Returns (length, hk, hv): the heap grown if it had to be.
+    """`pair_shortest_paths` for one pair, the q-th search (from 1) of its chunk, with the chunk's
+    scratch ws and heap (hk, hv). Returns the length, or -1 when the heap ran out of room.
 
-    Scan tags are unique to the pair (8 q + 1.. in stamp, 32 q + 1.. in stamp2), so stamps need no
-    reset; dist, pred, done and hc are reset for the corners whose bound the pair cached (every
-    corner it gave a distance), gfirst for its goal ways."""
-    stamp, stamp2, dist, pred, done, hc, gfirst = ws
+    Scan tags are unique to the search (8 q + 1.. in stamp, 32 q + 1.. in stamp2), so stamps need
+    no reset; dist, pred, done and hc are reset for the corners whose bound the search cached
+    (every corner it gave a distance), gfirst for its goal ways. No array is reassigned here: that
+    costs reference counting in the inner loop (measured twice as slow)."""
+    stamp, stamp2, dist, pred, done, hc, gfirst, touched = ws
     n = corners.shape[0]
     nl = lm.shape[1]
     if not segment_blocked_fast(blocked, clear, sx, sy, gx, gy):
-        return math.sqrt((gx - sx) ** 2 + (gy - sy) ** 2), hk, hv
+        return math.sqrt((gx - sx) ** 2 + (gy - sy) ** 2)
     if n == 0:
-        return np.inf, hk, hv
+        return np.inf
     tag = 8 * q
     cand_s, sure_s = scan_candidates(idx, sx, sy, -1, stamp, tag + 1)
     cand_g, sure_g = scan_candidates(idx, gx, gy, -1, stamp, tag + 2)
     if cand_s.shape[0] == 0 or cand_g.shape[0] == 0:
-        return np.inf, hk, hv
+        return np.inf
     # tag + 3 marks the goal's candidates, tag + 4 those its scan is sure about
     dg = np.full(nl, np.inf)
     for j in range(cand_g.shape[0]):
@@ -745,8 +732,7 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
                 if lm[gnext[j], k] + glen[j] < dg[k]:
                     dg[k] = lm[gnext[j], k] + glen[j]
     ng = gnext.shape[0]
-    touched = np.empty(256, np.int64)
-    nt = 0
+    nt = 0  # corners touched (each at most once)
     nd_ = cand_s.shape[0]
     ns = nd_ + via_s.shape[0]
     js = np.concatenate((cand_s, via_s))
@@ -757,13 +743,16 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
         c = js[j]
         cx, cy = corners[c, 0], corners[c, 1]
         ds[j] = math.sqrt((sx - cx) ** 2 + (sy - cy) ** 2) if j < nd_ else via_sd[j - nd_]
-        touched, nt = _note(hc, touched, nt, c)
+        if hc[c] < 0.0:  # touched by this search (as is every corner it gives a distance)
+            touched[nt] = c
+            nt += 1
         fs[j] = ds[j] + _bound(lm, dg, hc, c, gx, gy, cx, cy)
     order = np.argsort(fs)
     nxt = 0  # next start candidate in `order`
     size = 0
     best = np.inf
-    while True:
+    room = hk.shape[0]
+    while best >= 0.0:
         top = hk[0] if size > 0 else np.inf
         # join the start to candidates that could come before the heap's top
         while nxt < ns:
@@ -779,9 +768,12 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
                             _visible(blocked, clear, sx, sy, corners[c, 0], corners[c, 1], sure_s[j])):
                 dist[c] = ds[j]
                 pred[c] = jp[j]
-                hk, hv, size = _push(hk, hv, size, f, c)
+                if size == room:
+                    best = -1.0
+                    break
+                size = _heap_push(hk, hv, size, f, c)
                 top = hk[0]
-        if size == 0:
+        if size == 0 or best < 0.0:
             break
         f, c, size = _heap_pop(hk, hv, size)
         if f >= best:
@@ -807,6 +799,9 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
                 if dc + glen[j] < best and _taut(qc, ix, iy, corners[x, 0] - cx, corners[x, 1] - cy):
                     best = dc + glen[j]
                 j += 1
+        if size + indptr[c + 1] - indptr[c] > room:
+            best = -1.0
+            break
         for e in range(indptr[c], indptr[c + 1]):
             nb = indices[e]
             if done[nb]:
@@ -815,12 +810,14 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
             if nd < dist[nb]:
                 bx, by = corners[nb, 0], corners[nb, 1]
                 if _taut(qc, ix, iy, bx - cx, by - cy):
-                    touched, nt = _note(hc, touched, nt, nb)
+                    if hc[nb] < 0.0:
+                        touched[nt] = nb
+                        nt += 1
                     h = _bound(lm, dg, hc, nb, gx, gy, bx, by)
                     if h < np.inf:
                         dist[nb] = nd
                         pred[nb] = c
-                        hk, hv, size = _push(hk, hv, size, nd + h, nb)
+                        size = _heap_push(hk, hv, size, nd + h, nb)
     for j in range(nt):  # leave the scratch as it was found
         c = touched[j]
         dist[c] = np.inf
@@ -829,7 +826,7 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
         hc[c] = -1.0
     for j in range(ng):
         gfirst[gnext[j]] = -1
-    return best, hk, hv
+    return best
 
 
 # --- the whole graph ------------------------------------------------------------------------------
