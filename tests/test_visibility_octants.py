@@ -199,7 +199,8 @@ def test_graph_built_in_small_blocks_with_little_room_is_the_same(monkeypatch):
 @pytest.mark.parametrize("kind", ["speckle", "jagged", "staircase"])
 def test_pairs_sharing_scratch_or_threads_give_the_same_lengths(kind):
     """Many pairs through one chunk's scratch arrays (each pair resets what it touched), one pair
-    per chunk, and 1 or 2 threads: the same lengths to the bit, and the reference's."""
+    per chunk, heaps too small at first, and 1 or 2 threads: the same lengths to the bit, and the
+    reference's."""
     import numba
 
     rng = np.random.default_rng(11)
@@ -210,9 +211,9 @@ def test_pairs_sharing_scratch_or_threads_give_the_same_lengths(kind):
     starts, goals = points(rng, g, 80), points(rng, g, 80)
     args = (vg.blocked, vg.clear, vg.idx, vg.corners, vg.quad, vg.narrow, vg.wide, vg.lattice, *vg.csr, lm,
             starts, goals)
-    shared = v.pair_shortest_paths(*args, 1)
-    alone = v.pair_shortest_paths(*args, len(starts))
-    assert np.array_equal(shared, alone)
+    shared = v.pair_shortest_paths(*args, 1, v.HEAP_ROOM)
+    assert np.array_equal(v.pair_shortest_paths(*args, len(starts), v.HEAP_ROOM), shared)
+    assert np.array_equal(v.pair_shortest_paths(*args, 3, 1), shared)  # heaps that must grow, pairs rerun
     threads = numba.get_num_threads()
     try:
         for t in {1, min(2, numba.config.NUMBA_NUM_THREADS)}:

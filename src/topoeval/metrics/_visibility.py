@@ -40,6 +40,8 @@ _MARGIN = 1e-6  # slope margin inside a visible interval that no blocked cell's 
 _INF = np.inf
 #: neighbours stored per corner in one pass (corners with more are scanned again), and corners per pass
 NEIGHBOUR_ROOM, CORNER_BLOCK = 256, 8192
+#: a pair search's heap entries to start with (more when a search needs them)
+HEAP_ROOM = 1 << 14
 
 
 def convex_corners(blocked: np.ndarray, region: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -611,7 +613,7 @@ def _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, ex, ey, stam
 
 @njit(cache=True, parallel=True)
 def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, lm,
-                        starts, goals, chunks):
+                        starts, goals, chunks, room):
     """Exact any-angle shortest path length for each (start, goal) pair (cell units; inf if none).
 
     A* on the visibility graph (CSR: indptr, indices, weights) of the convex corners, going on
@@ -635,7 +637,8 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
     Each pair is independent: the pairs are dealt round a few chunks run in parallel (numba's
     threads), each with its own scratch arrays that a pair leaves as it found them (it resets only
     the entries it touched), and each result is written at its pair's index, so the lengths do not
-    depend on the number of threads or of `chunks` (a few per thread, for balance).
+    depend on the number of threads or of `chunks` (a few per thread, for balance). Each chunk's
+    heap starts with `room` entries; a search that fills it is run again with four times more.
     """
     n = corners.shape[0]
     m = starts.shape[0]
@@ -645,8 +648,8 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
         # scratch: stamp, stamp2 (tags), dist, pred, done, hc, gfirst, touched; each pair leaves them clean
         ws = (np.zeros(n, np.int64), np.zeros(n, np.int64), np.full(n, np.inf), np.full(n, -1, np.int64),
               np.zeros(n, np.bool_), np.full(n, -1.0), np.full(n, -1, np.int64), np.empty(n, np.int64))
-        hk = np.empty(1 << 14, np.float64)
-        hv = np.empty(1 << 14, np.int64)
+        hk = np.empty(max(room, 1), np.float64)
+        hv = np.empty(max(room, 1), np.int64)
         q = 0
         for i in range(t, m, chunks):
             while True:  # a pair whose heap runs out of room is searched again with more
@@ -880,4 +883,4 @@ class VisibilityGraph:
         return pair_shortest_paths(self.blocked, self.clear, self.idx, self.corners, self.quad, self.narrow,
                                    self.wide, self.lattice, self.indptr, self.indices, self.weights, lm,
                                    np.ascontiguousarray(starts, np.float64), np.ascontiguousarray(goals, np.float64),
-                                   4 * numba.get_num_threads())
+                                   4 * numba.get_num_threads(), HEAP_ROOM)
