@@ -147,7 +147,11 @@ class _Dask:
         if scheduler:
             self.client = Client(scheduler)
         else:
-            self.cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None)
+            # each worker's compiled kernels get cores / jobs threads (set before numba starts there)
+            threads = max(1, (os.cpu_count() or 1) // jobs)
+            threads = min(threads, int(os.environ.get("NUMBA_NUM_THREADS") or threads))
+            self.cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+                                        env={"NUMBA_NUM_THREADS": str(threads)})
             self.client = Client(self.cluster)
 
     def run(self, tasks: list[Task]) -> Iterator[Outcome]:
