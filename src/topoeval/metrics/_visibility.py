@@ -664,7 +664,7 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, lm,
               sx, sy, gx, gy, q, ws, hk, hv):
     """`pair_shortest_paths` for one pair, the q-th search (from 1) of its chunk, with the chunk's
@@ -672,8 +672,9 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
 
     Scan tags are unique to the search (8 q + 1.. in stamp, 32 q + 1.. in stamp2), so stamps need
     no reset; dist, pred, done and hc are reset for the corners whose bound the search cached
-    (every corner it gave a distance), gfirst for its goal ways. No array is reassigned here: that
-    costs reference counting in the inner loop (measured twice as slow)."""
+    (every corner it gave a distance), gfirst for its goal ways. No array is reassigned here (that
+    cost reference counting in the inner loop: twice as slow), and it is inlined into the chunk's
+    loop, where the scratch arrays are allocated (as a call it ran 5-10% slower)."""
     stamp, stamp2, dist, pred, done, hc, gfirst, touched = ws
     n = corners.shape[0]
     nl = lm.shape[1]
