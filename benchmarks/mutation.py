@@ -5,6 +5,7 @@
     python benchmarks/mutation.py --group metrics # metrics/
     python benchmarks/mutation.py --keep 'topoeval.graph.*'   # rerun some mutants in the last copy
     python benchmarks/mutation.py --group metrics --sample 300 --seed 1   # a uniform random sample
+    python benchmarks/mutation.py --group core --sample 100 --fast-tests tests/test_graph.py  # quick pass first
 
 The run happens in a scratch copy of src/, tests/ and pyproject.toml (default under the system's
 temporary folder), so the checkout is never mutated. In that copy numba's decorators are stripped:
@@ -107,10 +108,73 @@ def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
-def summarise(results: str, equivalent: dict[str, str], only: set[str] | None = None) -> dict:
+def pytest_args(work: Path) -> list[str]:
+    """The copy's `pytest_add_cli_args`, as mutmut passes them."""
+    return tomllib.loads((work / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["mutmut"].get(
+        "pytest_add_cli_args", [])
+
+
+def mapped_tests(work: Path, name: str) -> list[str]:
+    """The tests mutmut's stats run saw reach the mutated function (those mutmut itself would run)."""
+    stats = json.loads((work / "mutants" / "mutmut-stats.json").read_text(encoding="utf-8"))
+    return sorted(stats["tests_by_mangled_function_name"].get(re.sub(r"__mutmut_\d+$", "", name), []))
+
+
+def run_pytest(work: Path, tests: list[str], mutant: str, env: dict, timeout: float) -> tuple[int | None, float]:
+    """Exit code (None on timeout) and wall seconds of pytest -x over `tests` with `mutant` active,
+    run in the copy's `mutants/` folder as mutmut runs it."""
+    env = dict(env, MUTANT_UNDER_TEST=mutant, PYTHONPATH=str(work / "mutants" / "src"))
+    t0 = time.perf_counter()
+    try:
+        rc = subprocess.run([sys.executable, "-m", "pytest", "-x", *pytest_args(work), *tests], cwd=work / "mutants",
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=timeout).returncode
+    except subprocess.TimeoutExpired:
+        rc = None
+    return rc, time.perf_counter() - t0
+
+
+def staged_run(work: Path, names: list[str], fast: list[str], more: list[str], env: dict, out: Path) -> dict:
+    """Run each mutant first on the `fast` test files; the survivors then on the tests mutmut maps to
+    their function (less those already run) plus `more`. A mutant is killed when any test fails, so a quick subset first
+    gives the same verdicts at a fraction of the cost. Verdicts go to `out` (JSON) as they come, and
+    mutants already there are not run again."""
+    done = json.loads(out.read_text(encoding="utf-8")) if out.exists() else {}
+    rc, base = run_pytest(work, fast, "", env, 3600)
+    if rc != 0:
+        raise SystemExit(f"the fast tests fail without a mutant (pytest exit {rc}): {' '.join(fast)}")
+    timeout = max(60.0, 10 * base)
+    print(f"fast tests without a mutant: {base:.0f} s; timeout per run {timeout:.0f} s", flush=True)
+    for i, name in enumerate(names):
+        if name in done:
+            continue
+        verdict = {}
+        # the second run: what the first did not already run
+        wide = sorted({t for t in mapped_tests(work, name) if t.split("::")[0] not in fast} | set(more))
+        for stage, tests in (("fast", fast), ("wide", wide)):
+            if not tests:
+                break
+            rc, sec = run_pytest(work, tests, name, env, timeout if stage == "fast" else 10 * timeout)
+            verdict = {"status": "timeout" if rc is None else "killed" if rc in (1, 2) else
+                       "survived" if rc == 0 else f"pytest exit {rc}", "stage": stage,
+                       "seconds": round(verdict.get("seconds", 0.0) + sec, 1)}
+            if verdict["status"] != "survived":
+                break
+        done[name] = verdict
+        out.write_text(json.dumps(done, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+        print(f"{i + 1}/{len(names)} {name}: {verdict['status']} ({verdict['stage']}, "
+              f"{verdict.get('seconds', 0):.0f} s)", flush=True)
+    return done
+
+
+def summarise(results: str, equivalent: dict[str, str], only: set[str] | None = None,
+              staged: dict | None = None) -> dict:
     per: dict[str, Counter] = defaultdict(Counter)
     survivors = []
-    for name, status in parse_results(results).items():
+    statuses = parse_results(results)
+    for name, verdict in (staged or {}).items():
+        if name in statuses:
+            statuses[name] = verdict["status"]
+    for name, status in statuses.items():
         if only is not None and name not in only:
             continue
         mod = module_of(name)
@@ -158,6 +222,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="seed of --sample (default 0)")
     ap.add_argument("--exclude", type=Path, metavar="FILE",
                     help="with --sample: leave the mutant names in FILE (one a line) out of the draw")
+    ap.add_argument("--fast-tests", nargs="+", metavar="TEST",
+                    help="run each mutant first on these test files (pytest -x, the mutant on); only the "
+                         "survivors then on the tests mutmut maps to their function; verdicts in "
+                         "<workdir>/staged.json")
+    ap.add_argument("--more-tests", nargs="+", metavar="TEST", default=[],
+                    help="with --fast-tests: test files added to the survivors' second run")
     args = ap.parse_args(argv)
     work = args.workdir.resolve()
     mutmut = [sys.executable, "-m", "mutmut"]
@@ -187,7 +257,14 @@ def main(argv: list[str] | None = None) -> int:
             names = draw_sample(list(parse_results(results())), args.sample, args.seed, names, exclude)
             sample_file.write_text("".join(f"{x}\n" for x in names), encoding="utf-8")
             print(f"{len(names)} mutants drawn (seed {args.seed}): {sample_file}")
-        if names or args.sample is None:
+        if args.fast_tests:
+            if not parse_results(results()):
+                subprocess.run([*mutmut, "run", "--max-children", str(args.jobs), "none.x_none__mutmut_0"],
+                               cwd=work, env=env, check=False, capture_output=True)
+            made = list(parse_results(results()))
+            todo = [x for x in made if not names or any(fnmatch(x, p) for p in names)]
+            staged_run(work, todo, args.fast_tests, args.more_tests, env, work / "staged.json")
+        elif names or args.sample is None:
             subprocess.run([*mutmut, "run", "--max-children", str(args.jobs), *names], cwd=work, env=env,
                            check=False)
         seconds = time.perf_counter() - t0
@@ -195,7 +272,9 @@ def main(argv: list[str] | None = None) -> int:
     only = None
     if args.sample is not None and sample_file.exists():  # with --report-only: the last sample's table
         only = set(sample_file.read_text(encoding="utf-8").split())
-    summary = summarise(out, equivalent_mutants(), only)
+    staged_file = work / "staged.json"
+    staged = json.loads(staged_file.read_text(encoding="utf-8")) if staged_file.exists() else None
+    summary = summarise(out, equivalent_mutants(), only, staged)
     (work / "summary.json").write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
     report(summary, seconds)
     print(f"{len(summary['survivors'])} surviving mutants: {work / 'summary.json'}; "

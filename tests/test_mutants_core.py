@@ -1075,3 +1075,64 @@ def test_two_options_a_trajectory_reader_does_not_take(tmp_path, monkeypatch):
     with pytest.raises(TopoevalError, match=exact("option level, zeta does not apply to the test-fmt trajectory "
                                                   "reader (it takes agent)")):
         read_trajectory(tmp_path / "f.bin", "test-fmt", zeta=1, level=2)
+
+
+def test_quaternion_matrices_of_quarter_turns_by_hand():
+    from topoeval.trajectory import quat_to_matrix
+
+    # 90 degrees about x, y and z: q = (axis * sin 45, cos 45); each matrix written out by hand
+    q = np.array([[H, 0, 0, H], [0, H, 0, H], [0, 0, H, H]])
+    expected = [[[1, 0, 0], [0, 0, -1], [0, 1, 0]],
+                [[0, 0, 1], [0, 1, 0], [-1, 0, 0]],
+                [[0, -1, 0], [1, 0, 0], [0, 0, 1]]]
+    assert np.allclose(quat_to_matrix(q), expected, atol=1e-12)
+    # a turn about (1, 1, 1) by 120 degrees cycles the axes: x -> y -> z -> x
+    assert np.allclose(quat_to_matrix(np.array([0.5, 0.5, 0.5, 0.5])), [[0, 0, 1], [1, 0, 0], [0, 1, 0]], atol=1e-12)
+
+
+def test_graph_arrays_are_float_and_the_duplicate_named_is_the_repeated_id():
+    g = TopoGraph(("a", "b"), [[0, 1, 2], [3, 4, 5]], np.zeros(2), [[0, 1]], [7])
+    assert g.positions.dtype == np.float64 and g.weights.dtype == np.float64
+    assert g.positions.tolist() == [[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]] and g.weights.tolist() == [7.0]
+    empty = TopoGraph((), np.zeros(0), np.zeros(0), np.zeros((0, 2)), np.zeros(0))
+    assert empty.positions.shape == (0, 3) and empty.edges.shape == (0, 2)
+    with pytest.raises(InputError, match=exact("duplicate vertex id 'b'")):
+        TopoGraph(("a", "b", "b"), np.zeros((3, 3)), np.zeros(3), np.zeros((0, 2)), np.zeros(0))
+
+
+def test_format_detection_reads_only_the_first_64_kib(tmp_path):
+    # the head that the sniffers and the JSON test see is 65536 bytes, so a large file is never read
+    # whole to tell its format: a JSON document after 64 KiB of blank space is not found
+    late = tmp_path / "late.json"
+    late.write_bytes(b" " * 65536 + b"{}")
+    with pytest.raises(FormatError, match="^" + re.escape(f"{late}: not a graph file of any known format (known: ")):
+        detect_format(late)
+    early = tmp_path / "early.json"
+    early.write_bytes(b" " * 65535 + b"{}")
+    with pytest.raises(FormatError, match="^" + re.escape(f"{early}: JSON of no known graph format (known: ")):
+        detect_format(early)
+    # a JSON list is JSON too
+    (tmp_path / "list.json").write_text("[1, 2]")
+    with pytest.raises(FormatError, match="^" + re.escape(f"{tmp_path / 'list.json'}: JSON of no known graph format")):
+        detect_format(tmp_path / "list.json")
+
+
+def test_a_graph_file_gone_before_its_json_is_read_is_named(tmp_path, monkeypatch):
+    import builtins
+
+    from topoeval import _io
+
+    path = tmp_path / "g.json"
+    path.write_text('{"nodes": []}')
+    opened = []
+
+    def open_once(file, *args, **kwargs):  # the head is read, then the file is gone
+        opened.append(file)
+        if len(opened) > 1:
+            raise FileNotFoundError(2, "No such file or directory")
+        return builtins.open(file, *args, **kwargs)
+
+    monkeypatch.setattr(_io, "open", open_once, raising=False)
+    with pytest.raises(TopoevalError, match=exact(f"{path}: graph file not found")):
+        detect_format(path)
+    assert len(opened) == 2
