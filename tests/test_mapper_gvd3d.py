@@ -61,7 +61,7 @@ def integrate_by_sorting(vox: GrowingVoxels, origin, ends, hit):
     lead[1:] = ls[1:] != ls[:-1]
     sel = order[lead]
     vox.frames += 1
-    _integrate3(vox.logodds, vox.mark, np.int32(vox.frames), vox.to_voxels(np.asarray(origin)[None])[0],
+    _integrate3(vox.logodds, vox.mark, vox.frame_tag(), vox.to_voxels(np.asarray(origin)[None])[0],
                 np.ascontiguousarray(v[sel]), np.ascontiguousarray(hit[sel]), vox.l_hit, vox.l_miss, vox.l_min,
                 vox.l_max)
 
@@ -79,6 +79,28 @@ def test_integrate_matches_the_sorted_reference(seed):
         integrate_by_sorting(b, origin, ends, hit)
         assert np.array_equal(a.offset, b.offset)
         assert np.array_equal(a.logodds, b.logodds)
+
+
+def test_frame_tags_repeat_after_255_frames():
+    """Frames tag the voxels they update with a byte, so tags come back: the log-odds stay those of
+    frames told apart forever (an int32 frame number per voxel)."""
+    rng = np.random.default_rng(0)
+    vox = GrowingVoxels(0.1, -0.2, 1.2, chunk_m=1.0)
+    origin = np.array([0.05, 0.05, 0.55])
+    corners = np.array([[-0.95, -0.95, 0.05], [1.05, 1.05, 1.05]])
+    vox.integrate(origin, corners, np.array([True, False]))  # the map's extent, fixed from here on
+    shape = vox.shape
+    ref, mark = vox.logodds.copy(), np.full(shape, -1, np.int32)
+    cells = np.array([(a, b, c) for a in range(-9, 11) for b in range(-9, 11) for c in range(0, 11)])
+    for frame in range(2, 700):
+        pick = cells[rng.choice(len(cells), 40, replace=False)]  # 40 different end voxels
+        ends = (pick + 0.5) * 0.1 + [0, 0, -0.2]
+        hit = rng.random(40) < 0.5
+        vox.integrate(origin, ends, hit)
+        _integrate3(ref, mark, np.int32(frame), vox.to_voxels(origin[None])[0], vox.to_voxels(ends), hit,
+                    vox.l_hit, vox.l_miss, vox.l_min, vox.l_max)
+    assert vox.shape == shape and vox.frames == 699
+    assert np.array_equal(vox.logodds, ref)
 
 
 def bin_links(gvd, code, inner):

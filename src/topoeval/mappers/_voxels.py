@@ -112,7 +112,8 @@ class GrowingVoxels:
         self.chunk = max(int(round(chunk_m / self.voxel)), 8)
         self.offset = np.zeros(2, np.int64)  # world (row, col) of voxel (0, 0, .)
         self.logodds = np.zeros((0, 0, self.nz), np.float32)
-        self.mark = np.zeros((0, 0, self.nz), np.int32)
+        # the frame tag (1-255) that last updated each voxel: a byte keeps the rays' working set small
+        self.mark = np.zeros((0, 0, self.nz), np.uint8)
         self._stamp = np.zeros(0, np.int32)  # frame that last claimed each end-voxel code
         self.frames = 0
 
@@ -144,12 +145,19 @@ class GrowingVoxels:
             new_hi = np.maximum(self.offset + (ny, nx) - 1, hi + self.chunk)
         nny, nnx = (new_hi - new_lo + 1).astype(int)
         lod = np.zeros((nny, nnx, self.nz), np.float32)
-        mk = np.full((nny, nnx, self.nz), -1, np.int32)
+        mk = np.zeros((nny, nnx, self.nz), np.uint8)
         r0, c0 = (self.offset - new_lo).astype(int)
         if ny:
             lod[r0:r0 + ny, c0:c0 + nx] = self.logodds
             mk[r0:r0 + ny, c0:c0 + nx] = self.mark
         self.logodds, self.mark, self.offset = lod, mk, new_lo.astype(np.int64)
+
+    def frame_tag(self) -> np.uint8:
+        """The current frame's tag in `mark`: 1-255 in turn, every tag cleared before it comes back."""
+        tag = (self.frames - 1) % 255 + 1
+        if tag == 1 and self.frames > 1:
+            self.mark[...] = 0
+        return np.uint8(tag)
 
     def integrate(self, origin: np.ndarray, ends: np.ndarray, hit: np.ndarray) -> None:
         """Rays from the world point `origin` (3,) to each of the (K, 3) world points; `hit` marks returns."""
@@ -167,6 +175,6 @@ class GrowingVoxels:
             self._stamp = np.zeros(size, np.int32)
         self.frames += 1
         sel = np.flatnonzero(_first_per_voxel(lin, hit, self._stamp, np.int32(self.frames)))
-        _integrate3(self.logodds, self.mark, np.int32(self.frames), self.to_voxels(np.asarray(origin)[None])[0],
+        _integrate3(self.logodds, self.mark, self.frame_tag(), self.to_voxels(np.asarray(origin)[None])[0],
                     np.ascontiguousarray(v[sel]), np.ascontiguousarray(hit[sel]),
                     self.l_hit, self.l_miss, self.l_min, self.l_max)
