@@ -263,6 +263,8 @@ def main(argv: list[str] | None = None) -> int:
                                cwd=work, env=env, check=False, capture_output=True)
             made = list(parse_results(results()))
             todo = [x for x in made if not names or any(fnmatch(x, p) for p in names)]
+            if args.sample is not None:  # in random order: the mutants done when a run is stopped are a uniform sample too
+                random.Random(args.seed).shuffle(todo)
             staged_run(work, todo, args.fast_tests, args.more_tests, env, work / "staged.json")
         elif names or args.sample is None:
             subprocess.run([*mutmut, "run", "--max-children", str(args.jobs), *names], cwd=work, env=env,

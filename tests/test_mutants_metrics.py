@@ -556,3 +556,21 @@ def test_region_numbers_of_equal_sized_regions_follow_scan_order():
         row += [0] * (1 + k % 2) + [1]
     world = GridWorld(OccupancyMap(np.array([row], np.uint8), 1.0))
     assert region_ids(world).tolist() == list(range(2, 61, 2)) + list(range(1, 60, 2))
+
+
+def test_evaluate_positions_times_the_ground_truth_it_builds():
+    import time
+
+    from topoeval.config import EvalConfig
+    from topoeval.metrics import evaluate_positions
+    from topoeval.metrics.world import GridWorld
+    from worlds import corridor
+
+    g = corridor_chain()
+    t0 = time.perf_counter()
+    *_, timings = evaluate_positions(g, g.positions, GridWorld(corridor()), EvalConfig(nav_pairs=3))
+    elapsed = time.perf_counter() - t0
+    assert list(timings) == ["nav_ground_truth_paths", "components", "coverage", "consistency", "p_obstacle",
+                             "navigation"]
+    assert all(0.0 <= v <= elapsed + 1e-6 for v in timings.values())
+    assert sum(timings.values()) <= elapsed + 1e-5
