@@ -156,8 +156,13 @@ def test_gvd_matches_the_definition(seed):
     dist, (fi, fj, fk) = ndi.distance_transform_edt(~occ, return_indices=True)
     ft = ndi.distance_transform_edt(~occ, return_distances=False, return_indices=True)
     want = gvd_from_distances(free, dist, fi, fj, fk, 1.0, 2.5, 0.5, 2)
-    got = _gvd(free, ft[0], ft[1], ft[2], 1.0, 2.5, 0.5, 2, _OFFS)
+    got = _gvd(free, ft[0], ft[1], ft[2], 1.0, 2.5, 0.5, 2, _OFFS, (0, 8), (0, 7))
     assert want.any() and np.array_equal(got, want)
+    # a box of rows and columns: the same voxels there, none elsewhere
+    box = _gvd(free, ft[0], ft[1], ft[2], 1.0, 2.5, 0.5, 2, _OFFS, (2, 5), (-1, 3))
+    inside = np.zeros(free.shape, bool)
+    inside[2:6, 0:4] = True
+    assert np.array_equal(box, want & inside)
 
 
 def scipy_features(occ):

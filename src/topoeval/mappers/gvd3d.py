@@ -85,11 +85,13 @@ _FORWARD = np.array([o for o in _OFFS.tolist() if tuple(o) > (0, 0, 0)], np.int6
 
 
 @numba.njit(cache=True, nogil=True)
-def _gvd(free, fi, fj, fk, dmin, dmax, cos_thr, min_basis, offs):  # pragma: no cover - compiled
+def _gvd(free, fi, fj, fk, dmin, dmax, cos_thr, min_basis, offs, rows, cols):  # pragma: no cover - compiled
     """GVD voxels: free, clearance in [dmin, dmax] voxels, >= min_basis distinct nearest-obstacle directions.
 
     fi, fj, fk: the feature transform (index of each voxel's nearest obstacle); the clearance is the
-    distance to it, compared in single precision.
+    distance to it, compared in single precision. Only voxels of rows rows[0]..rows[1] and columns
+    cols[0]..cols[1] (inclusive) are tested (their neighbours are read wherever they lie); the
+    others are left out.
     """
     ny, nx, nz = free.shape
     out = np.zeros(free.shape, np.bool_)
@@ -99,8 +101,8 @@ def _gvd(free, fi, fj, fk, dmin, dmax, cos_thr, min_basis, offs):  # pragma: no 
     for o in range(offs.shape[0]):
         step[o] = (offs[o, 0] * nx + offs[o, 1]) * nz + offs[o, 2]
     Fi, Fj, Fk, Free, Out = fi.ravel(), fj.ravel(), fk.ravel(), free.ravel(), out.ravel()
-    for i in range(ny):
-        for j in range(nx):
+    for i in range(max(rows[0], 0), min(rows[1] + 1, ny)):
+        for j in range(max(cols[0], 0), min(cols[1] + 1, nx)):
             for k in range(nz):
                 n = (i * nx + j) * nz + k
                 if not Free[n]:
@@ -310,15 +312,28 @@ class Gvd3dMapper(Mapper):
         if not occ.any():
             return
         fi, fj, fk = feature_transform(occ)  # SciPy's EDT indices, exactly, compiled
+        inner_r = R - p.window_margin
+        bx = np.floor(np.array([x - inner_r, x + inner_r]) / p.place_spacing).astype(np.int64)
+        by = np.floor(np.array([y - inner_r, y + inner_r]) / p.place_spacing).astype(np.int64)
+        # Only GVD voxels of inner bins and their neighbours make places and links (a link needs
+        # an inner end), so the GVD is tested in the window's rows and columns of inner bins and
+        # one more on each side; each row's and column's key comes from its centres as below.
+        ci = vox.centres(np.arange(i0, i1 + 1), np.zeros(i1 - i0 + 1, np.int64), np.zeros(i1 - i0 + 1, np.int64))
+        cj = vox.centres(np.zeros(j1 - j0 + 1, np.int64), np.arange(j0, j1 + 1), np.zeros(j1 - j0 + 1, np.int64))
+        ky = np.floor(ci[:, 1] / p.place_spacing).astype(np.int64)
+        kx = np.floor(cj[:, 0] / p.place_spacing).astype(np.int64)
+        rows = np.flatnonzero((ky > by[0]) & (ky < by[1]))
+        cols = np.flatnonzero((kx > bx[0]) & (kx < bx[1]))
         cos_thr = math.cos(math.radians(p.basis_angle))
-        gvd = _gvd(free, fi, fj, fk, p.min_clearance / p.voxel, p.max_clearance / p.voxel, cos_thr, p.min_basis, _OFFS)
+        if len(rows) and len(cols):
+            gvd = _gvd(free, fi, fj, fk, p.min_clearance / p.voxel, p.max_clearance / p.voxel, cos_thr, p.min_basis,
+                       _OFFS, (int(rows[0]) - 1, int(rows[-1]) + 1), (int(cols[0]) - 1, int(cols[-1]) + 1))
+        else:
+            gvd = np.zeros(free.shape, bool)
         gi, gj, gk, clear = _gvd_voxels(gvd, fi, fj, fk, p.voxel)
         # bins of the place grid (world-aligned, so keys are stable between updates)
         centres = vox.centres(gi + i0, gj + j0, gk)
         keys = np.floor(np.column_stack([centres[:, 0], centres[:, 1], centres[:, 2] - self._floor_z]) / p.place_spacing).astype(np.int64)
-        inner_r = R - p.window_margin
-        bx = np.floor(np.array([x - inner_r, x + inner_r]) / p.place_spacing).astype(np.int64)
-        by = np.floor(np.array([y - inner_r, y + inner_r]) / p.place_spacing).astype(np.int64)
         # the inner bins are rebuilt: forget their old places
         for kx in range(int(bx[0]) + 1, int(bx[1])):
             for ky in range(int(by[0]) + 1, int(by[1])):
