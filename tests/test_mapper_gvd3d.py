@@ -252,3 +252,16 @@ def test_gvd_voxels_and_their_clearance():
     assert all(np.array_equal(a, b) for a, b in zip((gi, gj, gk), want))
     d2 = (fi[want] - want[0]) ** 2 + (fj[want] - want[1]) ** 2 + (fk[want] - want[2]) ** 2
     assert np.array_equal(clear, np.sqrt(d2.astype(np.float64)) * 0.1)
+
+
+def test_feature_transform_of_a_block():
+    """Rows and columns of a block: SciPy's indices there (nearest voxels sought everywhere), -1 elsewhere."""
+    rng = np.random.default_rng(5)
+    occ = rng.random((14, 12, 7)) < 0.05
+    want = scipy_features(occ)
+    got = feature_transform(occ, (3, 9), (-2, 4))
+    block = np.zeros(occ.shape, bool)
+    block[3:10, 0:5] = True
+    for a, b in zip(got, want):
+        assert np.array_equal(a[block], b[block]) and (a[~block] == -1).all()
+    assert all((f == -1).all() for f in feature_transform(occ, (5, 4), None))

@@ -55,7 +55,9 @@ def _envelope(h, n, g, pick):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _feature_transform(occ, fi, fj, fk):  # pragma: no cover - compiled
+def _feature_transform(occ, fi, fj, fk, r0, r1, c0, c1):  # pragma: no cover - compiled
+    """The transform of rows r0..r1 and columns c0..c1 (inclusive); lines are independent, so
+    the lines along axes 1 and 2 outside them are skipped (those along axis 0 are all needed)."""
     ny, nx, nz = occ.shape
     m = max(ny, nx, nz)
     h = np.empty(m, np.int64)
@@ -84,7 +86,7 @@ def _feature_transform(occ, fi, fj, fk):  # pragma: no cover - compiled
                 if a >= 0 and (b < 0 or a - x < x - b):
                     fi[x, j, k] = a
     # axis 1: sites are the voxels with a feature, at the squared distance to it
-    for i in range(ny):
+    for i in range(r0, r1 + 1):
         for k in range(nz):
             for x in range(nx):
                 f = fi[i, x, k]
@@ -96,8 +98,8 @@ def _feature_transform(occ, fi, fj, fk):  # pragma: no cover - compiled
                     fi[i, x, k] = ti[p]
                     fj[i, x, k] = p
     # axis 2
-    for i in range(ny):
-        for j in range(nx):
+    for i in range(r0, r1 + 1):
+        for j in range(c0, c1 + 1):
             for x in range(nz):
                 f = fi[i, j, x]
                 e = fj[i, j, x]
@@ -112,20 +114,29 @@ def _feature_transform(occ, fi, fj, fk):  # pragma: no cover - compiled
                     fk[i, j, x] = p
 
 
-def feature_transform(occ: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def feature_transform(occ: np.ndarray, rows: tuple[int, int] | None = None,
+                      cols: tuple[int, int] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(fi, fj, fk) int32: the index of each voxel's nearest True voxel of the 3D array `occ`.
 
     Equal to SciPy's `distance_transform_edt(~occ, return_indices=True)` indices wherever `occ`
-    has a True voxel; with none, every index is -1 (SciPy's result is then undefined).
+    has a True voxel; with none, every index is -1 (SciPy's result is then undefined). rows,
+    cols: (first, last) along axes 0 and 1 (clipped to the array) to compute only that block,
+    nearest voxels still sought in the whole array; every index outside the block is -1.
     """
     occ = np.ascontiguousarray(occ, bool)
     if occ.ndim != 3:
         raise ValueError(f"feature_transform needs a 3D array, got {occ.ndim}D")
+    ny, nx, _ = occ.shape
+    r0, r1 = (0, ny - 1) if rows is None else (max(int(rows[0]), 0), min(int(rows[1]), ny - 1))
+    c0, c1 = (0, nx - 1) if cols is None else (max(int(cols[0]), 0), min(int(cols[1]), nx - 1))
     fi = np.empty(occ.shape, np.int32)
     fj = np.empty(occ.shape, np.int32)
     fk = np.empty(occ.shape, np.int32)
-    if occ.any():
-        _feature_transform(occ, fi, fj, fk)
+    if occ.any() and r0 <= r1 and c0 <= c1:
+        _feature_transform(occ, fi, fj, fk, r0, r1, c0, c1)
+        for f in (fi, fj, fk):
+            f[:r0] = f[r1 + 1:] = -1
+            f[:, :c0] = f[:, c1 + 1:] = -1
     else:
         fi[...] = fj[...] = fk[...] = -1
     return fi, fj, fk

@@ -311,7 +311,6 @@ class Gvd3dMapper(Mapper):
         free = L < p.free_threshold
         if not occ.any():
             return
-        fi, fj, fk = feature_transform(occ)  # SciPy's EDT indices, exactly, compiled
         inner_r = R - p.window_margin
         bx = np.floor(np.array([x - inner_r, x + inner_r]) / p.place_spacing).astype(np.int64)
         by = np.floor(np.array([y - inner_r, y + inner_r]) / p.place_spacing).astype(np.int64)
@@ -326,9 +325,12 @@ class Gvd3dMapper(Mapper):
         cols = np.flatnonzero((kx > bx[0]) & (kx < bx[1]))
         cos_thr = math.cos(math.radians(p.basis_angle))
         if len(rows) and len(cols):
+            # SciPy's EDT indices, exactly, where the GVD test reads them (its voxels, their neighbours)
+            fi, fj, fk = feature_transform(occ, (int(rows[0]) - 2, int(rows[-1]) + 2), (int(cols[0]) - 2, int(cols[-1]) + 2))
             gvd = _gvd(free, fi, fj, fk, p.min_clearance / p.voxel, p.max_clearance / p.voxel, cos_thr, p.min_basis,
                        _OFFS, (int(rows[0]) - 1, int(rows[-1]) + 1), (int(cols[0]) - 1, int(cols[-1]) + 1))
         else:
+            fi = fj = fk = np.full(free.shape, -1, np.int32)
             gvd = np.zeros(free.shape, bool)
         gi, gj, gk, clear = _gvd_voxels(gvd, fi, fj, fk, p.voxel)
         # bins of the place grid (world-aligned, so keys are stable between updates)
