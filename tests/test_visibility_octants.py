@@ -225,3 +225,39 @@ def test_pairs_sharing_scratch_or_threads_give_the_same_lengths(kind):
     for k in range(0, len(starts), 8):
         want = r.length(starts[k], goals[k])
         assert (math.isinf(shared[k]) and math.isinf(want)) or abs(shared[k] - want) < 1e-9
+
+
+def test_a_start_or_goal_outside_free_space_has_no_path():
+    # row y, column x; the blocked cells (row 3, col 2) and (row 4, col 1) touch at the pinch (2, 4)
+    g = np.array([[0, 0, 0], [1, 0, 0], [0, 0, 0], [0, 0, 1], [0, 1, 0]], np.uint8)
+    world = GridWorld(OccupancyMap(g, 1.0))
+    got = world.shortest_path_lengths(np.array([[1.5, 2.5]] * 5),
+                                      np.array([[2.0, 4.0], [0.0, 0.0], [2.5, 3.5], [1.0, 1.5], [2.5, 4.5]]))
+    # the pinch, the grid's outer corner, inside a blocked cell: no path; on a blocked cell's side
+    # next to a free one: straight; the free cell (row 4, col 2): sealed by the pinches (2, 4) and
+    # (3, 4) (beyond the grid counts as blocked), so no path either
+    assert got[[0, 1, 2, 4]].tolist() == [np.inf] * 4
+    assert got[3] == pytest.approx(math.hypot(0.5, 1.0), abs=1e-12)
+    assert v.outside_free_space(g, np.array([[np.nan, 1.0], [1.5, 0.5], [0.0, 0.5], [1.0, 1.0 + 1e-12]])).tolist() \
+        == [True, False, False, False]
+
+
+@pytest.mark.parametrize("kind", ["speckle", "staircase"])
+def test_ends_on_lattice_points_and_sides_match_the_reference(kind):
+    """Goals on lattice points and sides, pinches, blocked sides and the grid's border among them."""
+    rng = np.random.default_rng(5)
+    g = grid(rng, 5, 5, kind)
+    h, w = g.shape
+    goals = np.array([(i, j) for j in range(h + 1) for i in range(w + 1)]
+                     + [(i + 0.5, j) for j in range(h + 1) for i in range(w)]
+                     + [(i, j + 0.5) for j in range(h) for i in range(w + 1)], float)
+    goals = goals[rng.choice(len(goals), 24, replace=False)]
+    outside = v.outside_free_space(g, goals)
+    assert 0 < outside.sum() < len(goals)  # both kinds are drawn
+    free = np.argwhere(g == 0)
+    starts = np.repeat(free[rng.integers(0, len(free), 1)][:, ::-1] + 0.5, len(goals), axis=0)
+    got = GridWorld(OccupancyMap(g, 1.0)).shortest_path_lengths(starts, goals)
+    r = Reference(g)
+    for s, t, d in zip(starts, goals, got):
+        want = r.length(s, t)
+        assert (math.isinf(d) and math.isinf(want)) or abs(d - want) < 1e-9, (s, t, d, want)

@@ -880,8 +880,40 @@ class VisibilityGraph:
         return self.indptr, self.indices, self.weights
 
     def shortest_paths(self, lm: np.ndarray, starts: np.ndarray, goals: np.ndarray) -> np.ndarray:
-        """`pair_shortest_paths` for (N, 2) starts and goals in cells, with landmark distances lm."""
-        return pair_shortest_paths(self.blocked, self.clear, self.idx, self.corners, self.quad, self.narrow,
-                                   self.wide, self.lattice, self.indptr, self.indices, self.weights, lm,
-                                   np.ascontiguousarray(starts, np.float64), np.ascontiguousarray(goals, np.float64),
-                                   4 * numba.get_num_threads(), HEAP_ROOM)
+        """`pair_shortest_paths` for (N, 2) starts and goals in cells, with landmark distances lm;
+        inf for a pair whose start or goal is not in free space."""
+        starts, goals = np.ascontiguousarray(starts, np.float64), np.ascontiguousarray(goals, np.float64)
+        out = pair_shortest_paths(self.blocked, self.clear, self.idx, self.corners, self.quad, self.narrow,
+                                  self.wide, self.lattice, self.indptr, self.indices, self.weights, lm, starts, goals,
+                                  4 * numba.get_num_threads(), HEAP_ROOM)
+        out[outside_free_space(self.blocked, starts) | outside_free_space(self.blocked, goals)] = np.inf
+        return out
+
+
+def outside_free_space(blocked: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Which points (N, 2) in cells (x = column, y = row) lie outside free space: in a blocked cell
+    or beyond the grid, on a side between two blocked cells, or at a lattice point where blocked
+    cells touch diagonally (docs/metrics.md). Within 1e-9 cells of a grid line is on it, as for
+    segments. The search assumes its ends are free; this is what makes a pinch a dead end there too."""
+    h, w = blocked.shape
+    pad = np.ones((h + 2, w + 2), bool)  # beyond the grid counts as blocked
+    pad[1:-1, 1:-1] = blocked != 0
+    x, y = pts[:, 0], pts[:, 1]
+    finite = np.isfinite(x) & np.isfinite(y)
+    x, y = np.where(finite, x, 0.0), np.where(finite, y, 0.0)
+    xi, yi = np.round(x), np.round(y)
+    on_x, on_y = np.abs(x - xi) < 1e-9, np.abs(y - yi) < 1e-9
+    c = np.where(on_x, xi, np.floor(x))
+    r = np.where(on_y, yi, np.floor(y))
+
+    def blk(dr, dc):
+        rr = np.clip(r + dr + 1, 0, h + 1).astype(np.int64)
+        cc = np.clip(c + dc + 1, 0, w + 1).astype(np.int64)
+        return pad[rr, cc]
+
+    inside = blk(0, 0)  # a point inside cell (r, c)
+    side_x = blk(0, -1) & blk(0, 0)  # on the vertical line x = c, between cells (r, c-1) and (r, c)
+    side_y = blk(-1, 0) & blk(0, 0)  # on the horizontal line y = r
+    pinch = (blk(-1, -1) & blk(0, 0)) | (blk(0, -1) & blk(-1, 0))  # at lattice point (c, r)
+    out = np.where(on_x & on_y, pinch, np.where(on_x, side_x, np.where(on_y, side_y, inside)))
+    return out | ~finite
