@@ -574,3 +574,25 @@ def test_evaluate_positions_times_the_ground_truth_it_builds():
                              "navigation"]
     assert all(0.0 <= v <= elapsed + 1e-6 for v in timings.values())
     assert sum(timings.values()) <= elapsed + 1e-5
+
+
+def test_landmarks_spread_farthest_first_by_hand():
+    from topoeval.metrics._visibility import landmarks
+
+    # corners 0 - 1 - 2 on a path, edges of length 1 and 2 (CSR, both directions)
+    indptr = np.array([0, 1, 3, 4])
+    indices = np.array([1, 0, 2, 1])
+    weights = np.array([1.0, 1.0, 2.0, 2.0])
+    # the first landmark is the corner farthest from corner 0 (2), the second the one farthest from it (0)
+    assert landmarks(indptr, indices, weights, 2).tolist() == [[3.0, 0.0], [2.0, 1.0], [0.0, 3.0]]
+
+
+def test_a_graph_with_every_vertex_kept_is_scored_as_given():
+    from topoeval.config import EvalConfig
+    from topoeval.metrics import evaluate
+    from worlds import corridor
+
+    g = TopoGraph.from_lists([("u", (0.5, 1.5)), ("v", (4.5, 1.5))], [("u", "v"), ("v", "u")], frame="ground_truth")
+    assert g.meta == {"dropped_duplicate_edges": 1}
+    r = evaluate(g, corridor(), config=EvalConfig(nav_pairs=3))
+    assert r.details["graph"].meta == {"dropped_duplicate_edges": 1} and r.details["kept"].tolist() == [True, True]
