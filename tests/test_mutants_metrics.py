@@ -596,3 +596,18 @@ def test_a_graph_with_every_vertex_kept_is_scored_as_given():
     assert g.meta == {"dropped_duplicate_edges": 1}
     r = evaluate(g, corridor(), config=EvalConfig(nav_pairs=3))
     assert r.details["graph"].meta == {"dropped_duplicate_edges": 1} and r.details["kept"].tolist() == [True, True]
+
+
+def test_paths_from_a_point_on_an_obstacle_face():
+    import reference as ref
+    from topoeval.maps import OccupancyMap
+    from topoeval.metrics.world import GridWorld
+
+    # one blocked cell (column 1 of row 0) under a free row; a point on its left or right face goes
+    # up the face, over the top (1 cell) and down to the cell centre beyond: 0.5 + 1 + sqrt(0.5)
+    g = np.array([[0, 1, 0, 0], [0, 0, 0, 0]], np.uint8)
+    starts = np.array([[1.0, 0.5], [2.5, 0.5], [2.0, 0.5], [0.5, 0.5]])
+    goals = np.array([[2.5, 0.5], [1.0, 0.5], [0.5, 0.5], [2.0, 0.5]])
+    got = GridWorld(OccupancyMap(g, 1.0)).shortest_path_lengths(starts, goals)
+    assert np.allclose(got, 1.5 + math.sqrt(0.5), rtol=0, atol=1e-12)
+    assert all(abs(ref.shortest_path(g, tuple(s), tuple(t)) - d) < 1e-12 for s, t, d in zip(starts, goals, got))
