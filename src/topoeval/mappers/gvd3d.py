@@ -20,7 +20,7 @@ link adds an edge between their two nearest places, as the paper counted Hydra's
 connections in its places graph.
 
 What differs from the originals: no TSDF, mesh, objects or semantics; the ESDF is recomputed in
-the window (SciPy's exact EDT) instead of propagated incrementally; places come from binning GVD
+the window (an exact EDT, SciPy's to the index) instead of propagated incrementally; places come from binning GVD
 voxels instead of Hydra's GVD graph extractor; rooms from 2D inflation instead of Hydra's
 dilation of the places graph; no loop closure or pose-graph deformation (Hydra, S-graphs+ have
 both), so the graph keeps the odometry's drift.
