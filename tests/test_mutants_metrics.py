@@ -611,3 +611,25 @@ def test_paths_from_a_point_on_an_obstacle_face():
     got = GridWorld(OccupancyMap(g, 1.0)).shortest_path_lengths(starts, goals)
     assert np.allclose(got, 1.5 + math.sqrt(0.5), rtol=0, atol=1e-12)
     assert all(abs(ref.shortest_path(g, tuple(s), tuple(t)) - d) < 1e-12 for s, t, d in zip(starts, goals, got))
+
+
+def test_navigation_without_vertices_has_no_graph_lengths():
+    from topoeval.metrics.navigation import NavPairs, navigate
+    from topoeval.metrics.world import GridWorld
+    from worlds import corridor
+
+    pairs = NavPairs(np.array([[0.5, 1.5], [2.5, 1.5]]), np.array([[8.5, 1.5], [9.5, 1.5]]), np.array([8.0, 7.0]), 10)
+    out = navigate(GridWorld(corridor()), np.zeros((0, 3)), np.zeros((0, 2), np.int64), np.zeros(0, bool), pairs)
+    assert out.graph_lengths.tolist() == [math.inf, math.inf] and out.reason.tolist() == ["empty_graph"] * 2
+    assert out.start_vertex.tolist() == [-1, -1] and not out.success.any()
+
+
+def test_a_trajectory_on_no_free_cell_falls_back_to_the_largest_region():
+    from topoeval.metrics.ground_truth import select_regions
+    from topoeval.metrics.world import GridWorld
+    from worlds import corridor
+
+    # the only pose is on the wall (row 0): no region holds it, so auto scores the largest, region 1
+    scored, nav, summary = select_regions(GridWorld(corridor()), "auto", np.array([[0.5, 0.5]]))
+    assert summary["chosen"] == "largest" and summary["scored"] == [1] and summary["share"] == 1.0
+    assert len(scored) == 1 and len(nav) == 1
