@@ -633,3 +633,20 @@ def test_a_trajectory_on_no_free_cell_falls_back_to_the_largest_region():
     scored, nav, summary = select_regions(GridWorld(corridor()), "auto", np.array([[0.5, 0.5]]))
     assert summary["chosen"] == "largest" and summary["scored"] == [1] and summary["share"] == 1.0
     assert len(scored) == 1 and len(nav) == 1
+
+
+def test_worst_consistency_pairs_keep_pair_order_among_equal_ratios():
+    from topoeval.config import EvalConfig
+    from topoeval.metrics import consistency_family
+
+    # 40 vertices 0.5 m apart (only neighbours are closer than delta = 1 m); in the estimate the
+    # steps alternate 1 m and 2 m: ratios 0.5, 0.25, 0.5, ... The 20 worst are the 19 pairs of 0.25
+    # and then the first pair of 0.5, each group in pair order
+    n = 40
+    g = TopoGraph.from_lists([(f"v{i}", (0.5 * i, 0.0)) for i in range(n)], frame="ground_truth")
+    gt = np.column_stack([g.positions[:, :2], np.zeros(n)])
+    est = gt.copy()
+    est[:, 0] = np.r_[0.0, np.cumsum([1.0 if i % 2 == 0 else 2.0 for i in range(n - 1)])]
+    worst = consistency_family(g, gt, est, EvalConfig(worst_pairs=20))[1]["consistency"]["worst_pairs"]
+    expected = [(f"v{i}", f"v{i + 1}", 0.25) for i in range(1, n - 1, 2)] + [("v0", "v1", 0.5)]
+    assert [(w["u"], w["v"], w["ratio"]) for w in worst] == expected
