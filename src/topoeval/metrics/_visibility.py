@@ -32,7 +32,8 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ._kernels import _cell_blocked, _heap_pop, _heap_push, segment_blocked, segment_blocked_fast
+from ._kernels import (_cell_blocked, _heap_pop, _heap_push, _near_grid, _point_blocked, _snap, segment_blocked,
+                       segment_blocked_fast)
 
 _SLOPE_EPS = 1e-9  # shadow cones shrink by this (slope units): the scan errs on the visible side
 _ROW_EPS = 1e-7  # lattice points within this many cells of a visible ray are candidates
@@ -890,30 +891,13 @@ class VisibilityGraph:
         return out
 
 
+@njit(cache=True)
 def outside_free_space(blocked: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Which points (N, 2) in cells (x = column, y = row) lie outside free space: in a blocked cell
-    or beyond the grid, on a side between two blocked cells, or at a lattice point where blocked
-    cells touch diagonally (docs/metrics.md). Within 1e-9 cells of a grid line is on it, as for
-    segments. The search assumes its ends are free; this is what makes a pinch a dead end there too."""
-    h, w = blocked.shape
-    pad = np.ones((h + 2, w + 2), bool)  # beyond the grid counts as blocked
-    pad[1:-1, 1:-1] = blocked != 0
-    x, y = pts[:, 0], pts[:, 1]
-    finite = np.isfinite(x) & np.isfinite(y)
-    x, y = np.where(finite, x, 0.0), np.where(finite, y, 0.0)
-    xi, yi = np.round(x), np.round(y)
-    on_x, on_y = np.abs(x - xi) < 1e-9, np.abs(y - yi) < 1e-9
-    c = np.where(on_x, xi, np.floor(x))
-    r = np.where(on_y, yi, np.floor(y))
-
-    def blk(dr, dc):
-        rr = np.clip(r + dr + 1, 0, h + 1).astype(np.int64)
-        cc = np.clip(c + dc + 1, 0, w + 1).astype(np.int64)
-        return pad[rr, cc]
-
-    inside = blk(0, 0)  # a point inside cell (r, c)
-    side_x = blk(0, -1) & blk(0, 0)  # on the vertical line x = c, between cells (r, c-1) and (r, c)
-    side_y = blk(-1, 0) & blk(0, 0)  # on the horizontal line y = r
-    pinch = (blk(-1, -1) & blk(0, 0)) | (blk(0, -1) & blk(-1, 0))  # at lattice point (c, r)
-    out = np.where(on_x & on_y, pinch, np.where(on_x, side_x, np.where(on_y, side_y, inside)))
-    return out | ~finite
+    """Which points (N, 2) in cells lie outside free space (`_point_blocked`; beyond the grid or
+    not a number counts as outside). The search assumes its ends are free; this makes a pinch a
+    dead end there too."""
+    out = np.empty(pts.shape[0], np.bool_)
+    for i in range(pts.shape[0]):
+        x, y = pts[i, 0], pts[i, 1]
+        out[i] = not _near_grid(blocked, x, y) or _point_blocked(blocked, _snap(x), _snap(y))
+    return out
