@@ -10,6 +10,9 @@ import typer
 from ..sim.odometry import NOISE
 from ._common import FLAG, help_option, old
 
+FREE_RADIUS_HELP = ("Map cells count as free only where a disk of this radius (m) of free cells covers them: "
+                    "the robot's radius; 0 keeps every cell a ray passed through (docs/episodes.md).")
+
 
 def _run_with_progress(what: str, quiet: bool, fn, **kw):
     from ._common import progress
@@ -122,6 +125,7 @@ def register(app: typer.Typer) -> None:
         max_range: Optional[float] = typer.Option(None, "--max-range", help="Readings at or above this are no return (default: from the log)."),
         fov: Optional[float] = typer.Option(None, "--fov", help="Scan field of view in degrees (default: from the log, else 180)."),
         laser_height: float = typer.Option(0.3, "--laser-height", help="Height of the scan plane above the floor (m)."),
+        min_free_radius: float = typer.Option(0.18, "--min-free-radius", help=FREE_RADIUS_HELP),
         clock: str = typer.Option("auto", "--clock", help="Scan times: auto (the log's clock if it orders the scans, else message order), log, messages or scan-rate."),
         message_period: float = typer.Option(0.15, "--message-period", help="Re-timing from message order: seconds per FLASER or ODOM line."),
         scan_rate: Optional[float] = typer.Option(None, "--scan-rate", help="Re-time the scans evenly at this rate (Hz) when the log's clock cannot order them."),
@@ -142,7 +146,8 @@ def register(app: typer.Typer) -> None:
                 path = _run_with_progress(f"read {log.name}", quiet, carmen_episode, path=log, out=out_path, noise=noise,
                                           noise_options=NOISE.parse_options(noise, [*noise_option, *noise_option_n]), seed=seed,
                                           odometry=odometry, map_resolution=resolution, max_range=max_range, fov_deg=fov,
-                                          laser_height=laser_height, clock=clock, message_period=message_period,
+                                          laser_height=laser_height, min_free_radius=min_free_radius,
+                                          clock=clock, message_period=message_period,
                                           scan_rate=scan_rate, allow_drop=allow_drop)
             finally:
                 for w in caught:
@@ -163,6 +168,7 @@ def register(app: typer.Typer) -> None:
         noise_option: list[str] = typer.Option([], "--noise-option", help="Noise option KEY=VALUE (repeatable)."),
         seed: int = typer.Option(0, "--seed", help="Seed of the odometry noise."),
         resolution: float = typer.Option(0.05, "--resolution", help="Ground-truth map resolution (metres per cell)."),
+        min_free_radius: float = typer.Option(0.18, "--min-free-radius", help=FREE_RADIUS_HELP),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.", metavar=FLAG),
         noise_option_n: list[str] = old("-N", default=[]),
         gt_tum_old: Optional[Path] = old("--gt-tum"),
@@ -178,5 +184,5 @@ def register(app: typer.Typer) -> None:
         path = _run_with_progress(f"read {bag.name}", quiet, bag_episode, path=bag, out=out_path, odom_topic=odom_topic,
                                   gt_topic=gt_topic, gt_tum=gt_tum, scan_topic=scan_topic, cloud_topic=cloud_topic,
                                   gt_map=gt_map, noise=noise, noise_options=NOISE.parse_options(noise, [*noise_option, *noise_option_n]),
-                                  seed=seed, map_resolution=resolution)
+                                  seed=seed, map_resolution=resolution, min_free_radius=min_free_radius)
         out.print(_summary(path))

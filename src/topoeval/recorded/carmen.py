@@ -41,7 +41,7 @@ from ..sim.sensors import scan_angles, scan_spec
 from ..trajectory import Trajectory
 from ._common import Progress, odometry_poses, resolve_noise, trajectory_stats, write_episode
 from .carmen_clock import MESSAGE_PERIOD, resolve_clock
-from .gridmap import map_from_scans
+from .gridmap import ROBOT_RADIUS, check_free_radius, map_from_scans
 
 _MESSAGE = re.compile(r"[A-Z][A-Z0-9_]*")
 
@@ -248,6 +248,7 @@ def carmen_episode(
     laser_height: float = 0.3,
     no_return_free: float = 0.0,
     occupied_ratio: float = 0.25,
+    min_free_radius: float = ROBOT_RADIUS,
     chunk_size: int = 64,
     progress: Progress | None = None,
     clock: str = "auto",
@@ -262,10 +263,13 @@ def carmen_episode(
     odometry fields, "odom": the ODOM lines interpolated at scan times, "gt": the ground truth)
     with `noise` added (seeded), chained from the ground-truth start. Points: the returns in the
     laser frame at `laser_height` above the floor (logs carry no height). The ground-truth map
-    is ray-cast from the scans at the ground-truth poses (see `gridmap`). clock, message_period,
+    is ray-cast from the scans at the ground-truth poses (see `gridmap`); its free cells are those a
+    disk of `min_free_radius` metres of free cells covers (default: the robot's radius; 0: every
+    cell a beam passed through). clock, message_period,
     scan_rate, allow_drop: how the scans get their times (`read_carmen`); meta "clock" says how.
     max_length_m: keep only the scans up to this much ground-truth path (None: all).
     """
+    min_free_radius = check_free_radius(min_free_radius, str(path))
     log = read_carmen(path, clock=clock, message_period=message_period, scan_rate=scan_rate, allow_drop=allow_drop)
     noise_name, model = resolve_noise(noise, noise_options)
     rmax = float(max_range) if max_range is not None else log.max_range()  # of the whole log, cut or not
@@ -304,7 +308,8 @@ def carmen_episode(
 
     def gt_map():
         return map_from_scans(log.laser_poses, scans, angles, resolution=map_resolution,
-                              no_return_free=no_return_free, occupied_ratio=occupied_ratio, source=str(path))
+                              no_return_free=no_return_free, occupied_ratio=occupied_ratio,
+                              min_free_radius=min_free_radius, source=str(path))
 
     meta = {
         "source": "carmen",
@@ -318,7 +323,8 @@ def carmen_episode(
         "seed": int(seed),
         "trajectory": {"source": "FLASER laser poses", **trajectory_stats(t, gt7)},
         "map": {"resolution": map_resolution, "from": "scans at ground-truth poses",
-                "occupied_ratio": occupied_ratio, "no_return_free": no_return_free},
+                "occupied_ratio": occupied_ratio, "no_return_free": no_return_free,
+                "min_free_radius": min_free_radius},
     }
     return write_episode(out, timestamps=t, gt7=gt7, odom7=odom7, readings=readings(), meta=meta,
                          scan_spec=meta["sensor"]["scan"], gt_map=gt_map, chunk_size=chunk_size, progress=progress)

@@ -30,7 +30,7 @@ from ..sim.seeds import STREAM_ODOMETRY, rng_stream
 from ..sim.sensors import scan_spec
 from ..trajectory import Trajectory, read_tum, yaw_to_quat
 from ._common import Progress, resolve_noise
-from .gridmap import GridAccumulator
+from .gridmap import ROBOT_RADIUS, GridAccumulator, check_free_radius
 
 ODOMETRY = "nav_msgs/msg/Odometry"
 SCAN = "sensor_msgs/msg/LaserScan"
@@ -176,6 +176,7 @@ def bag_episode(
     map_band: tuple[float, float] = (0.1, 2.0),
     map_max_range: float = 30.0,
     no_return_free: float = 0.0,
+    min_free_radius: float = ROBOT_RADIUS,
     tolerance: float = 0.1,
     chunk_size: int = 64,
     progress: Progress | None = None,
@@ -186,7 +187,9 @@ def bag_episode(
     topic's motion with `noise` added (seeded, default none: real odometry drifts already),
     aligned to the ground truth at the first frame. `gt_map`: a map_server YAML or a map; by
     default the map is ray-cast from the range data at the ground-truth poses (cloud points with
-    z in `map_band` metres, rays up to `map_max_range`). `tolerance`: seconds a frame may lie
+    z in `map_band` metres, rays up to `map_max_range`), its free cells those a disk of
+    `min_free_radius` metres of free cells covers (default: the robot's radius; 0: every cell a
+    ray passed through; see `gridmap`). `tolerance`: seconds a frame may lie
     outside the pose spans and still take their end pose.
     """
     AnyReader, bag_errors, Stores, get_typestore = _import_rosbags()
@@ -196,6 +199,7 @@ def bag_episode(
     if gt_topic is None and gt_tum is None:
         raise InputError(f"{path}: give the ground truth as gt_topic (nav_msgs/Odometry) or gt_tum (TUM file)")
     noise_name, model = resolve_noise(noise, noise_options)
+    min_free_radius = check_free_radius(min_free_radius, str(path))
     if isinstance(gt_map, (str, os.PathLike)):
         gt_map = load_map(gt_map)
     tum = read_tum(gt_tum) if gt_tum is not None else None
@@ -250,7 +254,8 @@ def bag_episode(
                 align = _relative(gt_planar, odom_planar)
             odom7 = planar_to_pose7(_compose(align, odom_planar), gt7[2])[0]
             if writer is None:
-                meta = _meta(path, topics, gt_tum, noise_name, model, seed, mount, spec, gt_map, map_resolution, map_band)
+                meta = _meta(path, topics, gt_tum, noise_name, model, seed, mount, spec, gt_map, map_resolution, map_band,
+                             min_free_radius)
                 writer = EpisodeWriter(out, meta=meta, scan_spec=spec, chunk_size=chunk_size)
             writer.add(t, gt7, odom7, pts, scan)
             if gt_map is None:
@@ -265,7 +270,8 @@ def bag_episode(
             raise InputError(f"{path}: no {topics.range.msgtype} message on {topics.range.topic} lies within the pose spans")
         writer.meta["frames_dropped"] = dropped
         writer.meta["trajectory"] = {"source": gt_topic or str(gt_tum), "frames": len(writer)}
-        writer.set_map(gt_map if gt_map is not None else acc.to_map(source=str(path)))  # type: ignore[union-attr]
+        writer.set_map(gt_map if gt_map is not None else
+                       acc.to_map(min_free_radius=min_free_radius, source=str(path)))  # type: ignore[union-attr]
         writer.close()
     except bag_errors as err:
         if writer is not None:
@@ -315,7 +321,7 @@ def _add_map_rays(acc: GridAccumulator, pose: np.ndarray, pts: np.ndarray, scan:
 
 def _meta(path: Path, topics: BagTopics, gt_tum: Any, noise_name: str, model: NoiseModel, seed: int,
           mount: tuple[float, float, float, float], spec: dict[str, Any] | None, gt_map: OccupancyMap | None,
-          resolution: float, band: tuple[float, float]) -> dict[str, Any]:
+          resolution: float, band: tuple[float, float], min_free_radius: float) -> dict[str, Any]:
     return {
         "source": "rosbag",
         "bag": {"path": str(path), "name": path.name, "range_topic": topics.range.topic,
@@ -327,5 +333,6 @@ def _meta(path: Path, topics: BagTopics, gt_tum: Any, noise_name: str, model: No
         "noise": {"name": noise_name, **model.describe()},
         "seed": int(seed),
         "map": ({"from": "map file", "resolution": gt_map.resolution, "file": gt_map.source} if gt_map is not None else
-                {"from": "range data at ground-truth poses", "resolution": resolution, "band": list(band)}),
+                {"from": "range data at ground-truth poses", "resolution": resolution, "band": list(band),
+                 "min_free_radius": min_free_radius}),
     }
