@@ -180,6 +180,18 @@ def test_carmen_episode_opens_its_map_by_default_and_records_it(tmp_path):
     assert not (tmp_path / "c.episode").exists()
 
 
+def test_cli_from_carmen_takes_the_radius(tmp_path, capsys):
+    from topoeval.cli import main
+
+    t, ranges, poses, _ = room_scans(10)
+    log = write_carmen(tmp_path / "room.log", timestamps=t, ranges=ranges, laser_poses=poses)
+    out = tmp_path / "room.episode"
+    assert main(["episode", "from-carmen", str(log), "-o", str(out), "--min-free-radius", "0", "-q"]) == 0
+    assert open_episode(out).meta["map"]["min_free_radius"] == 0.0
+    assert main(["episode", "from-carmen", str(log), "-o", str(out), "--min-free-radius", "-1", "-q"]) == 1
+    assert "room.log: min_free_radius must be a number of metres >= 0, got -1.0" in capsys.readouterr().err
+
+
 @pytest.mark.skipif(not (CARMEN / "orebro-corrected.log.gz").exists(), reason="../shared/data is not available")
 @pytest.mark.filterwarnings("ignore::topoeval.recorded.carmen_clock.ClockWarning")
 def test_a_real_log_loses_its_ray_fans_and_keeps_its_trajectory():

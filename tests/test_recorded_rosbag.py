@@ -121,6 +121,20 @@ def test_scan_bag_round_trip(tmp_path, ros2):
     assert np.all(m.grid[wall[:, 0], wall[:, 1]] == OCCUPIED)
 
 
+def test_scan_bag_map_keeps_what_a_robot_covers(tmp_path):
+    from topoeval.recorded.gridmap import open_free_space
+
+    path, _ = _Bag(False).write(tmp_path / "run.bag")
+    kw = dict(odom_topic="/odom", gt_topic="/ground_truth")
+    ep = open_episode(bag_episode(path, tmp_path / "a.episode", **kw))
+    plain = open_episode(bag_episode(path, tmp_path / "b.episode", min_free_radius=0.0, **kw))
+    assert ep.meta["map"]["min_free_radius"] == 0.18 and plain.meta["map"]["min_free_radius"] == 0.0
+    np.testing.assert_array_equal(ep.gt_map.grid, open_free_space(plain.gt_map.grid, 0.05, 0.18))
+    assert 0 < ep.gt_map.free_mask().sum() < plain.gt_map.free_mask().sum()
+    with pytest.raises(InputError, match="min_free_radius"):
+        bag_episode(path, tmp_path / "c.episode", min_free_radius=float("nan"), **kw)
+
+
 @pytest.mark.parametrize("ros2", [False, True], ids=["ros1", "ros2"])
 def test_cloud_bag_with_tum_ground_truth(tmp_path, ros2):
     path, readings = _Bag(ros2).write(tmp_path / ("run" if ros2 else "run.bag"), cloud=True, gt=False)
