@@ -26,7 +26,7 @@ from ..errors import InputError
 from ..maps import FREE, OCCUPIED, UNKNOWN, OccupancyMap
 
 #: the radius of the robot of docs/methodology.md (metres): the free space of a recorded log's
-#: ground-truth map is what a disk this wide covers
+#: ground-truth map is what disks of this radius cover
 ROBOT_RADIUS = 0.18
 
 
@@ -91,7 +91,7 @@ class GridAccumulator:
                padding: int = 2, source: str = "") -> OccupancyMap:
         """The classified grid; `crop` trims it to the observed cells plus `padding` cells.
 
-        min_free_radius: metres; free cells that no disk of free cells this wide covers become
+        min_free_radius: metres; free cells that no disk of free cells of this radius covers become
         unknown (`open_free_space`); 0 keeps every free cell.
         """
         hits, passes = self.hits, self.passes
