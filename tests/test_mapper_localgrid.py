@@ -179,9 +179,9 @@ def test_a_waiting_closure_needs_a_second_that_agrees():
                      Constraint(2, 3, np.array([1.0, 0.0, 0.0]), 0.02, 0.005)]
     true2, true3 = np.array([0.0, 0.1, 0.0]), np.array([1.0, 0.1, 0.0])
     z20 = between(true2, m.poses[0])
-    m._pending.append((2, 0, z20))
+    m._pending.append((2, 0, z20, None))
     assert not m._agrees(between(between(m.poses[2], m.poses[0]), z20), m._covariance(2)[0])  # far off the map
-    assert m._partner(3, 1, between(true3, m.poses[1])) == (2, 0, z20)
+    assert m._partner(3, 1, between(true3, m.poses[1])) == (2, 0, z20, None)
     assert m._partner(3, 1, between(true3 + np.array([0.0, 2.0, 0.4]), m.poses[1])) is None
     assert m._partner(2, 1, between(true3, m.poses[1])) is None  # from the same location: no second opinion
 

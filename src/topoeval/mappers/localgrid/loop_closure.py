@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from .grid import LocalGrid, polar_descriptor
-from .matching import refine, search, stats
+from .matching import match_covariance, refine, search, stats
 from .pose_graph import compose, inverse, transform, wrap
 
 RINGS, SECTORS = 10, 60
@@ -55,10 +55,11 @@ def measure(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGr
 
     rel: the robot's pose in the current grid's frame; center: where the map puts the robot in the
     target's frame; gate, yaw_gate: the search window (m, rad); p: the mapper's parameters.
-    Returns {pose, overlap, inliers, contradiction, back, rival, outside}: shares of the points on
-    observed cells, of those on obstacles, in space seen free; the share of the target's
-    obstacles in space the current grid saw free; the best rival pose's fit relative to the
-    best (0 when none is far enough to be a rival); whether the pose left the window.
+    Returns {pose, cov, overlap, inliers, contradiction, back, rival, outside}: the pose and its
+    covariance from the match's cost surface (`match_covariance`, the other fits its rivals);
+    shares of the points on observed cells, of those on obstacles, in space seen free; the share
+    of the target's obstacles in space the current grid saw free; the best rival pose's fit
+    relative to the best (0 when none is far enough to be a rival); whether the pose left the window.
     """
     radius = p.grid_radius * 0.8
     # what the current grid holds around the robot, in the robot's frame
@@ -103,9 +104,10 @@ def measure(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGr
         back_bad = bad_b / seen_b if seen_b else 0.0
     pose = pose.copy()
     pose[2] = wrap(pose[2])
+    cov = match_covariance(tgt_field, src, pose, p.resolution, 3 * p.resolution, [s[3] for s in scored[1:]])
     outside = bool(math.hypot(pose[0] - center[0], pose[1] - center[1]) > gate + 0.2
                    or abs(wrap(pose[2] - center[2])) > yaw_gate + 0.05)
-    return {"pose": pose, "overlap": seen / n, "inliers": inl / max(seen, 1), "contradiction": bad / max(seen, 1),
+    return {"pose": pose, "cov": cov, "overlap": seen / n, "inliers": inl / max(seen, 1), "contradiction": bad / max(seen, 1),
             "back": back_bad, "rival": rival, "outside": outside}
 
 
@@ -119,7 +121,8 @@ def accepted(m: dict | None, p) -> bool:
 
 
 def verify(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGrid, tgt_field: np.ndarray,
-           center: np.ndarray, gate: float, yaw_gate: float, p) -> np.ndarray | None:
-    """The robot's pose in the target grid's frame when the current grid matches it uniquely, else None."""
+           center: np.ndarray, gate: float, yaw_gate: float, p) -> tuple[np.ndarray, np.ndarray] | None:
+    """The robot's pose in the target grid's frame and its covariance when the current grid
+    matches it uniquely, else None."""
     m = measure(cur, cur_field, rel, tgt, tgt_field, center, gate, yaw_gate, p)
-    return m["pose"] if accepted(m, p) else None
+    return (m["pose"], m["cov"]) if accepted(m, p) else None

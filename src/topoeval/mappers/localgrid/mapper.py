@@ -48,9 +48,9 @@ from .topology import build_graph
 from ..._raster import integrate_rays
 from .grid import LocalGrid, segment_check, thin
 from .loop_closure import best_rotation, descriptor, similarity, verify
-from .matching import distance_field, fit_cost, refine, search
-from .pose_graph import (Constraint, between, chain_covariance, chain_lengths, chain_tree, compose, inverse, optimize,
-                         transform, wrap)
+from .matching import distance_field, fit_cost, match_covariance, refine, search
+from .pose_graph import (Constraint, between, chain_covariance, chain_lengths, chain_tree, compose, inverse,
+                         inverse_covariance, optimize, transform, wrap)
 from .tracking import ModeFilter, PoseFilter
 from ..registry import register_mapper
 
@@ -83,6 +83,9 @@ class LocalGridParams:
     mode_stay: float = param(0.995, "chance per frame that the odometry stays in the mode it was in")
     match_noise_xy: float = param(0.02, "frame-to-frame jitter of a scan match, m")
     match_noise_yaw: float = param(0.005, "frame-to-frame jitter of a scan match, rad")
+    match_cov: bool = param(False, "a scan match's covariance adds what its cost surface shows (the fit's curvature "
+                            "and rival minima) to the jitter above, and a tracking link's constraint takes the "
+                            "pose filter's covariance (off: fixed values; see docs/localgrid.md)")
     track_max_rms: float = param(0.15, "a match whose inlier distances have a larger rms is not used, m")
     track_sigmas: float = param(3.0, "tracking searches the scan's pose over this many standard deviations of the "
                                 "predicted pose (correlative search, then Gauss-Newton; 0: Gauss-Newton only)")
@@ -281,8 +284,9 @@ class LocalGridMapper(Mapper):
         pose, rms, cnt = refine(field, pts, pred, p.resolution, 0.3, 12, _NO_PRIOR)
         window = self._track_window()
         max_jump = p.track_max_jump
+        rivals = []
         if window is not None:
-            pose, rms, cnt = self._track_search(field, pts, pred, window, (pose, rms, cnt))
+            (pose, rms, cnt), rivals = self._track_search(field, pts, pred, window, (pose, rms, cnt))
             max_jump = max(max_jump, window[0] + 0.1)
         jump = math.hypot(pose[0] - pred[0], pose[1] - pred[1])
         turn = abs(wrap(pose[2] - pred[2]))
@@ -291,6 +295,8 @@ class LocalGridMapper(Mapper):
         # a loose fit (sparse or noisy returns) is trusted less
         loose = max(1.0, rms / 0.03)
         cov = np.diag([p.match_noise_xy ** 2, p.match_noise_xy ** 2, p.match_noise_yaw ** 2]) * loose ** 2
+        if p.match_cov:
+            cov = cov + match_covariance(field, pts, pose, p.resolution, 3 * p.resolution, rivals)
         if not self.filter.correct(pose, cov):
             return False
         self.stats["tracked"] += 1
@@ -313,7 +319,8 @@ class LocalGridMapper(Mapper):
     def _track_search(self, field: np.ndarray, pts: np.ndarray, pred: np.ndarray, window: tuple[float, float],
                       local: tuple) -> tuple:
         """Correlative search over the window, Gauss-Newton from its best peaks; of those and of
-        the local fit from the prediction, the most probable pose wins. Its log-probability: each
+        the local fit from the prediction, the most probable pose wins (returned with the other
+        fits' poses, its rivals). Its log-probability: each
         point's squared distance to the nearest obstacle, one cell's size its standard deviation
         and truncated at three (an outlier costs no more), plus the prediction's Mahalanobis
         distance, so that the odometry decides what the scan leaves open (along a corridor)."""
@@ -343,13 +350,10 @@ class LocalGridMapper(Mapper):
             prior = top + math.log(sum(math.exp(v - top) for v in logs))
             return fit_cost(field, pts, pose, p.resolution, 3 * sigma) / sigma ** 2 - 2 * prior
 
-        best, best_cost = local, cost(local[0])
-        for start, _ in peaks:
-            cand = refine(field, pts, start, p.resolution, 0.3, 12, _NO_PRIOR)
-            c = cost(cand[0])
-            if c < best_cost:
-                best, best_cost = cand, c
-        return best
+        fits = [local] + [refine(field, pts, start, p.resolution, 0.3, 12, _NO_PRIOR) for start, _ in peaks]
+        costs = [cost(f[0]) for f in fits]
+        k = int(np.argmin(costs))
+        return fits[k], [f[0] for i, f in enumerate(fits) if i != k]
 
     def _integrate(self, i: int, rel: np.ndarray, ends: np.ndarray, is_hit: np.ndarray, is_ray: np.ndarray) -> None:
         p = self.params
@@ -363,7 +367,8 @@ class LocalGridMapper(Mapper):
         grid.version += 1
 
     # --- locations -----------------------------------------------------------------------------
-    def _add_location(self, pose: np.ndarray, t: float, parent: int | None, rel: np.ndarray | None) -> int:
+    def _add_location(self, pose: np.ndarray, t: float, parent: int | None, rel: np.ndarray | None,
+                      cov: np.ndarray | None = None) -> int:
         p = self.params
         grid = LocalGrid(self._n, p.resolution)
         if parent is not None and p.carry_scale > 0:
@@ -376,13 +381,17 @@ class LocalGridMapper(Mapper):
             self._integrate(i, between(pose, compose(self.poses[k], rel_k)), ends, is_hit, is_ray)
         if parent is not None:
             d = float(np.hypot(rel[0], rel[1]))
-            self._constrain(parent, i, rel, 0.01 + 0.02 * d, 0.002 + 0.005 * d, loop=False)
+            sxy, syaw = 0.01 + 0.02 * d, 0.002 + 0.005 * d
+            # the tracked pose's own uncertainty in the parent's frame (the filter's), over a floor
+            full = None if cov is None or not p.match_cov else cov + np.diag([0.01 ** 2, 0.01 ** 2, 0.002 ** 2])
+            self._constrain(parent, i, rel, sxy, syaw, loop=False, cov=full)
         self.cur = i
         self._clear = None
         return i
 
-    def _constrain(self, i: int, j: int, z: np.ndarray, sxy: float, syaw: float, *, loop: bool) -> None:
-        self.constraints.append(Constraint(i, j, np.asarray(z, np.float64).copy(), sxy, syaw, loop))
+    def _constrain(self, i: int, j: int, z: np.ndarray, sxy: float, syaw: float, *, loop: bool,
+                   cov: np.ndarray | None = None) -> None:
+        self.constraints.append(Constraint(i, j, np.asarray(z, np.float64).copy(), sxy, syaw, loop, cov))
         self._links.add((min(i, j), max(i, j)))
 
     def _chain(self, source: int) -> np.ndarray:
@@ -408,7 +417,7 @@ class LocalGridMapper(Mapper):
         d_cur = math.hypot(rel[0], rel[1])
         clear = d_cur < p.min_spacing or self._clear_to(self.cur, rel)
         if clear:
-            self._clear = (rel.copy(), t)
+            self._clear = (rel.copy(), t, self.filter.pose_cov.copy())
         self._since_loop += 1
         need_new = d_cur >= p.spacing or not clear
         if d_cur < 0.5 * p.spacing and not need_new:
@@ -492,15 +501,15 @@ class LocalGridMapper(Mapper):
     def _new_from(self, t: float) -> None:
         """A new location at the last pose with a clear way back to the current one."""
         p = self.params
-        rel_c, t_c = self._clear if self._clear is not None else (self.rel.copy(), t)
+        rel_c, t_c, cov_c = self._clear if self._clear is not None else (self.rel.copy(), t, self.filter.pose_cov.copy())
         if math.hypot(rel_c[0], rel_c[1]) < p.min_spacing:
-            rel_c, t_c = self.rel.copy(), t
+            rel_c, t_c, cov_c = self.rel.copy(), t, self.filter.pose_cov.copy()
         parent = self.cur
         bridge = None if self._clear_to(parent, rel_c) else self._bridge(parent, rel_c)
         pose = compose(self.poses[parent], rel_c)
         trail = self._trail
         self.trails[(parent, len(self.locs))] = self._trail_to(rel_c[:2], rel_c[:2], t_c)
-        child = self._add_location(pose, t_c, parent, rel_c)
+        child = self._add_location(pose, t_c, parent, rel_c, cov_c)
         back = inverse(rel_c)
         self._trail = [(t, transform(back, xy[None])[0]) for t, xy in trail if t > t_c]
         if bridge is not None:
@@ -538,9 +547,9 @@ class LocalGridMapper(Mapper):
             sim = np.array([similarity(query, self._descriptor(int(j))) for j in cand])
             for j in cand[np.argsort(-sim, kind="stable")][:p.loop_candidates].tolist():
                 self.stats["loop_tries"] += 1
-                rel_j = verify(self.locs[self.cur].grid, self._field(self.cur), self.rel, self.locs[j].grid,
+                found = verify(self.locs[self.cur].grid, self._field(self.cur), self.rel, self.locs[j].grid,
                                self._field(j), between(self.poses[j], robot), float(gate[j]), float(yaw_gate[j]), p)
-                if rel_j is not None and self._take_loop(j, rel_j, cov[j]):
+                if found is not None and self._take_loop(j, *found, cov[j]):
                     return True
         if not need_new or p.loop_global == 0:
             return False
@@ -553,29 +562,35 @@ class LocalGridMapper(Mapper):
         window = p.loop_global_window
         for _, yaw, j in scored[:p.loop_global]:
             self.stats["global_tries"] += 1
-            rel_j = verify(self.locs[self.cur].grid, self._field(self.cur), self.rel, self.locs[j].grid, self._field(j),
+            found = verify(self.locs[self.cur].grid, self._field(self.cur), self.rel, self.locs[j].grid, self._field(j),
                            np.array([0.0, 0.0, yaw]), window, 2 * 2 * math.pi / 60, p)
-            if rel_j is not None and self._take_loop(j, rel_j, cov[j], global_=True):
+            if found is not None and self._take_loop(j, *found, cov[j], global_=True):
                 return True
         return False
 
-    def _take_loop(self, j: int, rel_j: np.ndarray, cov_j: np.ndarray, global_: bool = False) -> bool:
-        """Use a verified match of the robot in location j's frame: at once when the pose graph's
-        prediction agrees with it, else only once a second match agrees with it (pairwise
-        consistency), and in both cases only if the optimised graph agrees with it."""
+    def _take_loop(self, j: int, rel_j: np.ndarray, match_cov: np.ndarray, cov_j: np.ndarray,
+                   global_: bool = False) -> bool:
+        """Use a verified match of the robot in location j's frame (`match_cov` its covariance): at
+        once when the pose graph's prediction agrees with it, else only once a second match agrees
+        with it (pairwise consistency), and in both cases only if the optimised graph agrees with it."""
         p = self.params
         z = compose(self.rel, inverse(rel_j))
         pred = between(self.poses[self.cur], self.poses[j])
-        closure = np.diag([0.05 ** 2, 0.05 ** 2, 0.02 ** 2]) + self.filter.pose_cov
-        if self._agrees(between(pred, z), cov_j + closure):
-            added = [(self.cur, j, z)]
+        z_cov = np.diag([0.05 ** 2, 0.05 ** 2, 0.02 ** 2])
+        if p.match_cov:
+            # the match's own uncertainty, as that of j's pose seen from the robot, in the current frame
+            c, s = math.cos(self.rel[2]), math.sin(self.rel[2])
+            r = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+            z_cov = z_cov + r @ inverse_covariance(rel_j, match_cov) @ r.T
+        if self._agrees(between(pred, z), cov_j + z_cov + self.filter.pose_cov):
+            added = [(self.cur, j, z, z_cov)]
         else:
             partner = self._partner(self.cur, j, z)
             if partner is None:
-                self._pending.append((self.cur, j, z))
+                self._pending.append((self.cur, j, z, z_cov))
                 self.stats["loops_pending"] += 1
                 return False
-            added = [partner, (self.cur, j, z)]
+            added = [partner, (self.cur, j, z, z_cov)]
         if not self._accept_loop(added):
             return False
         if len(added) > 1:
@@ -602,7 +617,7 @@ class LocalGridMapper(Mapper):
         match), b -> d (the map), d -> c (the new match), c -> a (the map) comes back to where it
         began, within the chains' uncertainty."""
         cov_c = self._covariance(c)
-        for a, b, z_ab in reversed(self._pending):
+        for a, b, z_ab, cov_ab in reversed(self._pending):
             if a == c or b == d:
                 continue
             cycle = compose(compose(compose(z_ab, between(self.poses[b], self.poses[d])), inverse(z_cd)),
@@ -612,7 +627,7 @@ class LocalGridMapper(Mapper):
             noise = 2 * np.diag([0.05 ** 2, 0.05 ** 2, 0.02 ** 2])
             # the map's b-d link is old and well closed or short; the recent a-c chain carries the drift
             if self._agrees(cycle, cov_c[a] + cov_bd + noise):
-                return (a, b, z_ab)
+                return (a, b, z_ab, cov_ab)
         return None
 
     def _accept_loop(self, closures: list) -> bool:
@@ -622,8 +637,8 @@ class LocalGridMapper(Mapper):
         before = self.poses.copy()
         n_before = len(self.constraints)
         links_before = set(self._links)
-        for i, j, z in closures:
-            self._constrain(i, j, z, 0.05, 0.02, loop=True)
+        for i, j, z, cov in closures:
+            self._constrain(i, j, z, 0.05, 0.02, loop=True, cov=cov)
         poses, err = optimize(self.poses, self.constraints, iterations=20)
         if err[n_before:].max() > p.loop_max_error:
             del self.constraints[n_before:]

@@ -6,6 +6,7 @@ scores every pose of a window on a smooth likelihood field (exp of the squared d
 returns the best separated peaks, so that a caller can refine each and tell a unique match from
 an ambiguous one. `stats` measures what verification needs: how many points land on observed
 cells, how many lie on an obstacle, how many fall where the grid saw free space.
+`match_covariance` is a match's uncertainty from its own cost surface.
 """
 
 from __future__ import annotations
@@ -111,6 +112,62 @@ def fit_cost(field, pts, pose, res, cap):  # pragma: no cover - compiled
         d = cap if val < 0 else min(val, cap)
         tot += d * d
     return tot
+
+
+@numba.njit(cache=True, nogil=True)
+def information(field, pts, pose, res, max_dist):  # pragma: no cover - compiled
+    """(J^T J (3, 3), sum of squared distances, inlier count) of `pts` moved by `pose`: the
+    Gauss-Newton information of the point distances to the nearest obstacle (as `refine`)."""
+    n = field.shape[0]
+    half = n / 2.0
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    h = np.zeros((3, 3))
+    sq = 0.0
+    cnt = 0
+    for k in range(pts.shape[0]):
+        qx, qy = pts[k, 0], pts[k, 1]
+        val, gu, gv = _bilinear(field, (pose[0] + c * qx - s * qy) / res + half, (pose[1] + s * qx + c * qy) / res + half)
+        if val < 0 or val >= max_dist:
+            continue
+        gx, gy = gu / res, gv / res
+        jac = (gx, gy, gx * (-s * qx - c * qy) + gy * (c * qx - s * qy))
+        for a in range(3):
+            for b in range(3):
+                h[a, b] += jac[a] * jac[b]
+        sq += val * val
+        cnt += 1
+    return h, sq, cnt
+
+
+def match_covariance(field: np.ndarray, pts: np.ndarray, pose: np.ndarray, res: float, max_dist: float,
+                     rivals=()) -> np.ndarray:
+    """(3, 3) covariance of a matched `pose` from the match's own cost surface.
+
+    Near the pose, the fit's curvature: the residual variance times the inverse Gauss-Newton
+    information of the point distances (Censi 2007), so that a direction the scan does not
+    constrain (along a corridor) gets a large variance. Beyond it, the other local minima
+    (`rivals`: poses), each weighed by its likelihood against the pose's (costs as `fit_cost`,
+    capped at `max_dist`), add their spread around it (as the normalised likelihood over a
+    search window does, Olson 2009), so that an ambiguous match is as uncertain as its rivals
+    are far. Both treat the points' errors as independent, with the fit's residual variance.
+    """
+    h, sq, cnt = information(field, pts, pose, res, max_dist)
+    s2 = max(sq / max(cnt, 1), res * res / 12.0)     # no better than a cell's quantisation
+    # bounded: 10 m and 1 rad where nothing constrains the pose
+    cov = s2 * np.linalg.inv(h + s2 * np.diag([1e-2, 1e-2, 1.0]))
+    if len(rivals):
+        own = fit_cost(field, pts, pose, res, max_dist)
+        spread = np.zeros((3, 3))
+        total = 1.0
+        for other in rivals:
+            d = np.asarray(other, np.float64) - pose
+            d[2] = (d[2] + math.pi) % (2 * math.pi) - math.pi
+            excess = max(fit_cost(field, pts, np.asarray(other, np.float64), res, max_dist) - own, 0.0)
+            w = math.exp(-0.5 * min(excess / s2, 700.0))
+            spread += w * np.outer(d, d)
+            total += w
+        cov = cov + spread / total
+    return 0.5 * (cov + cov.T)
 
 
 @numba.njit(cache=True, nogil=True)

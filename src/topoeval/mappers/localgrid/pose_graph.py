@@ -49,7 +49,8 @@ def transform(pose: np.ndarray, xy: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Constraint:
-    """A measured relative pose `z` = P_i^-1 ⊕ P_j with standard deviations (metres, radians)."""
+    """A measured relative pose `z` = P_i^-1 ⊕ P_j with standard deviations (metres, radians), or
+    with a full (3, 3) covariance `cov` of z (x, y in P_i's frame), which then replaces them."""
 
     i: int
     j: int
@@ -57,6 +58,31 @@ class Constraint:
     sigma_xy: float
     sigma_yaw: float
     loop: bool = False
+    cov: np.ndarray | None = None
+
+    def covariance(self) -> np.ndarray:
+        """(3, 3) covariance of z."""
+        if self.cov is not None:
+            return np.asarray(self.cov, np.float64)
+        return np.diag([self.sigma_xy ** 2, self.sigma_xy ** 2, self.sigma_yaw ** 2])
+
+
+def inverse_covariance(z: np.ndarray, cov: np.ndarray) -> np.ndarray:
+    """(3, 3) covariance of inverse(z) given that of z (first order)."""
+    c, s = math.cos(z[2]), math.sin(z[2])
+    j = np.array([[-c, -s, s * z[0] - c * z[1]], [s, -c, c * z[0] + s * z[1]], [0.0, 0.0, -1.0]])
+    return j @ cov @ j.T
+
+
+def _whitening(constraints: list[Constraint], z: np.ndarray) -> np.ndarray:
+    """(M, 3, 3) W with |W e|^2 = e^T cov_e^-1 e, e the residual (its translation in z's frame)."""
+    cz, sz = np.cos(z[:, 2]), np.sin(z[:, 2])
+    rot = np.zeros((len(z), 3, 3))
+    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1], rot[:, 2, 2] = cz, sz, -sz, cz, 1.0   # Rz^T
+    cov = np.array([c.covariance() for c in constraints])
+    cov_e = rot @ cov @ rot.transpose(0, 2, 1)
+    info = np.linalg.inv(cov_e + np.eye(3) * 1e-12)
+    return np.linalg.cholesky(0.5 * (info + info.transpose(0, 2, 1))).transpose(0, 2, 1)
 
 
 def _residuals(poses: np.ndarray, ii: np.ndarray, jj: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -79,10 +105,10 @@ def optimize(poses: np.ndarray, constraints: list[Constraint], *, iterations: in
     ii = np.array([c.i for c in constraints])
     jj = np.array([c.j for c in constraints])
     z = np.array([c.z for c in constraints], np.float64)
-    sig = np.array([[c.sigma_xy, c.sigma_xy, c.sigma_yaw] for c in constraints], np.float64)
+    white = _whitening(constraints, z)
     for _ in range(iterations):
         e = _residuals(x, ii, jj, z)
-        en = e / sig
+        en = np.einsum("mij,mj->mi", white, e)
         norm = np.sqrt((en ** 2).sum(axis=1))
         w = np.where(norm <= huber, 1.0, huber / np.maximum(norm, 1e-12))
         # Jacobians of e w.r.t. P_i and P_j (first order, small-angle on the error)
@@ -103,10 +129,10 @@ def optimize(poses: np.ndarray, constraints: list[Constraint], *, iterations: in
         jac_i[:, 2, 2] = -1.0
         jac_j[:, :2, :2] = a
         jac_j[:, 2, 2] = 1.0
-        sw = np.sqrt(w)[:, None] / sig                                                # (M, 3)
-        jac_i *= sw[:, :, None]
-        jac_j *= sw[:, :, None]
-        r = (e * sw).reshape(-1)
+        sw = np.sqrt(w)[:, None, None] * white                                        # (M, 3, 3)
+        jac_i = sw @ jac_i
+        jac_j = sw @ jac_j
+        r = np.einsum("mij,mj->mi", sw, e).reshape(-1)
         rows = np.repeat(np.arange(3 * m).reshape(m, 3, 1), 3, axis=2)
         cols_i = np.broadcast_to((3 * ii)[:, None, None] + np.arange(3)[None, None, :], (m, 3, 3))
         cols_j = np.broadcast_to((3 * jj)[:, None, None] + np.arange(3)[None, None, :], (m, 3, 3))
@@ -124,7 +150,7 @@ def optimize(poses: np.ndarray, constraints: list[Constraint], *, iterations: in
         x[:, 2] = wrap(x[:, 2])
         if np.abs(step).max() < 1e-6:
             break
-    e = _residuals(x, ii, jj, z) / sig
+    e = np.einsum("mij,mj->mi", white, _residuals(x, ii, jj, z))
     return x, np.sqrt((e ** 2).sum(axis=1))
 
 
@@ -166,14 +192,14 @@ def chain_tree(n: int, constraints: list[Constraint], source: int) -> tuple[np.n
 def chain_covariance(poses: np.ndarray, constraints: list[Constraint], source: int, dist: np.ndarray,
                      pred: np.ndarray) -> np.ndarray:
     """(N, 3, 3) covariance of each node's pose in `source`'s frame, compounded along its shortest
-    chain (`chain_tree`) from the chain's constraints' standard deviations (first order). Where
-    no chain reaches a node, its covariance is infinite."""
+    chain (`chain_tree`) from the chain's constraints' covariances (first order). Where no chain
+    reaches a node, its covariance is infinite."""
     n = len(poses)
-    step = {}
+    step = {}   # per linked pair (a, b), a < b: the tightest constraint's covariance of b in a's frame
     for c in constraints:
         key = (min(c.i, c.j), max(c.i, c.j))
-        s = (c.sigma_xy ** 2, c.sigma_yaw ** 2)
-        if key not in step or s[0] + s[1] < step[key][0] + step[key][1]:
+        s = c.covariance() if c.i < c.j else inverse_covariance(c.z, c.covariance())
+        if key not in step or np.trace(s) < np.trace(step[key]):
             step[key] = s
     cov = np.full((n, 3, 3), np.inf)
     cov[source] = 0.0
@@ -187,7 +213,8 @@ def chain_covariance(poses: np.ndarray, constraints: list[Constraint], source: i
         d = between(poses[b], poses[k])
         c, s = math.cos(rel[b, 2]), math.sin(rel[b, 2])
         ja = np.array([[1.0, 0.0, -s * d[0] - c * d[1]], [0.0, 1.0, c * d[0] - s * d[1]], [0.0, 0.0, 1.0]])
-        sxy2, syaw2 = step[(min(b, k), max(b, k))]
-        # the step's xy noise is isotropic, so its rotation into the source frame leaves it as is
-        cov[k] = ja @ cov[b] @ ja.T + np.diag([sxy2, sxy2, syaw2])
+        q = step[(b, k)] if b < k else inverse_covariance(between(poses[k], poses[b]), step[(k, b)])
+        # the step's noise is in b's frame: rotated into the source frame
+        r = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        cov[k] = ja @ cov[b] @ ja.T + r @ q @ r.T
     return cov
