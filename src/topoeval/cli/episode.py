@@ -7,6 +7,7 @@ from typing import Optional
 
 import typer
 
+from ..config import EvalConfig
 from ..sim.odometry import NOISE
 from ._common import FLAG, help_option, old
 
@@ -125,7 +126,7 @@ def register(app: typer.Typer) -> None:
         max_range: Optional[float] = typer.Option(None, "--max-range", help="Readings at or above this are no return (default: from the log)."),
         fov: Optional[float] = typer.Option(None, "--fov", help="Scan field of view in degrees (default: from the log, else 180)."),
         laser_height: float = typer.Option(0.3, "--laser-height", help="Height of the scan plane above the floor (m)."),
-        min_free_radius: float = typer.Option(0.18, "--min-free-radius", help=FREE_RADIUS_HELP),
+        min_free_radius: float = typer.Option(EvalConfig.robot_radius, "--min-free-radius", help=FREE_RADIUS_HELP),
         clock: str = typer.Option("auto", "--clock", help="Scan times: auto (the log's clock if it orders the scans, else message order), log, messages or scan-rate."),
         message_period: float = typer.Option(0.15, "--message-period", help="Re-timing from message order: seconds per FLASER or ODOM line."),
         scan_rate: Optional[float] = typer.Option(None, "--scan-rate", help="Re-time the scans evenly at this rate (Hz) when the log's clock cannot order them."),
@@ -168,7 +169,7 @@ def register(app: typer.Typer) -> None:
         noise_option: list[str] = typer.Option([], "--noise-option", help="Noise option KEY=VALUE (repeatable)."),
         seed: int = typer.Option(0, "--seed", help="Seed of the odometry noise."),
         resolution: float = typer.Option(0.05, "--resolution", help="Ground-truth map resolution (metres per cell)."),
-        min_free_radius: float = typer.Option(0.18, "--min-free-radius", help=FREE_RADIUS_HELP),
+        min_free_radius: float = typer.Option(EvalConfig.robot_radius, "--min-free-radius", help=FREE_RADIUS_HELP),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar.", metavar=FLAG),
         noise_option_n: list[str] = old("-N", default=[]),
         gt_tum_old: Optional[Path] = old("--gt-tum"),

@@ -22,12 +22,13 @@ from scipy import ndimage
 
 from .._raster import walk, walk_length
 
+from ..config import EvalConfig
 from ..errors import InputError
 from ..maps import FREE, OCCUPIED, UNKNOWN, OccupancyMap
 
-#: the radius of the robot of docs/methodology.md (metres): the free space of a recorded log's
-#: ground-truth map is what disks of this radius cover
-ROBOT_RADIUS = 0.18
+#: the radius of the robot of docs/methodology.md (metres), the evaluation's: the free space of a
+#: recorded log's ground-truth map is what disks of this radius cover
+ROBOT_RADIUS = EvalConfig.robot_radius
 
 
 @numba.njit(cache=True, nogil=True)

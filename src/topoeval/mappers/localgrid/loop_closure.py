@@ -56,7 +56,8 @@ def measure(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGr
     rel: the robot's pose in the current grid's frame; center: where the map puts the robot in the
     target's frame; gate, yaw_gate: the search window (m, rad); p: the mapper's parameters.
     Returns {pose, cov, overlap, inliers, contradiction, back, rival, outside}: the pose and its
-    covariance from the match's cost surface (`match_covariance`, the other fits its rivals);
+    covariance from the match's cost surface (`match_covariance`, the other fits its rivals; None
+    unless `match_cov`);
     shares of the points on observed cells, of those on obstacles, in space seen free; the share
     of the target's obstacles in space the current grid saw free; the best rival pose's fit
     relative to the best (0 when none is far enough to be a rival); whether the pose left the window.
@@ -104,7 +105,8 @@ def measure(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGr
         back_bad = bad_b / seen_b if seen_b else 0.0
     pose = pose.copy()
     pose[2] = wrap(pose[2])
-    cov = match_covariance(tgt_field, src, pose, p.resolution, 3 * p.resolution, [s[3] for s in scored[1:]])
+    cov = (match_covariance(tgt_field, src, pose, p.resolution, 3 * p.resolution, [s[3] for s in scored[1:]])
+           if p.match_cov else None)
     outside = bool(math.hypot(pose[0] - center[0], pose[1] - center[1]) > gate + 0.2
                    or abs(wrap(pose[2] - center[2])) > yaw_gate + 0.05)
     return {"pose": pose, "cov": cov, "overlap": seen / n, "inliers": inl / max(seen, 1), "contradiction": bad / max(seen, 1),

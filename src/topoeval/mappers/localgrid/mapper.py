@@ -50,7 +50,7 @@ from .grid import LocalGrid, segment_check, thin
 from .loop_closure import best_rotation, descriptor, similarity, verify
 from .matching import distance_field, fit_cost, match_covariance, refine, search
 from .pose_graph import (Constraint, between, chain_covariance, chain_lengths, chain_tree, compose, inverse,
-                         inverse_covariance, optimize, transform, wrap)
+                         inverse_covariance, optimize, rotate_covariance, transform, wrap)
 from .tracking import ModeFilter, PoseFilter
 from ..registry import register_mapper
 
@@ -383,7 +383,7 @@ class LocalGridMapper(Mapper):
             d = float(np.hypot(rel[0], rel[1]))
             sxy, syaw = 0.01 + 0.02 * d, 0.002 + 0.005 * d
             # the tracked pose's own uncertainty in the parent's frame (the filter's), over a floor
-            full = None if cov is None or not p.match_cov else cov + np.diag([0.01 ** 2, 0.01 ** 2, 0.002 ** 2])
+            full = None if cov is None else cov + np.diag([0.01 ** 2, 0.01 ** 2, 0.002 ** 2])
             self._constrain(parent, i, rel, sxy, syaw, loop=False, cov=full)
         self.cur = i
         self._clear = None
@@ -417,7 +417,7 @@ class LocalGridMapper(Mapper):
         d_cur = math.hypot(rel[0], rel[1])
         clear = d_cur < p.min_spacing or self._clear_to(self.cur, rel)
         if clear:
-            self._clear = (rel.copy(), t, self.filter.pose_cov.copy())
+            self._clear = (rel.copy(), t, self._link_cov())
         self._since_loop += 1
         need_new = d_cur >= p.spacing or not clear
         if d_cur < 0.5 * p.spacing and not need_new:
@@ -498,12 +498,16 @@ class LocalGridMapper(Mapper):
         self._trail = [(self._t, self.rel[:2].copy())]
         self.stats["switches"] += 1
 
+    def _link_cov(self) -> np.ndarray | None:
+        """The tracked pose's covariance, which a new location's link takes with `match_cov` (else None)."""
+        return self.filter.pose_cov.copy() if self.params.match_cov else None
+
     def _new_from(self, t: float) -> None:
         """A new location at the last pose with a clear way back to the current one."""
         p = self.params
-        rel_c, t_c, cov_c = self._clear if self._clear is not None else (self.rel.copy(), t, self.filter.pose_cov.copy())
+        rel_c, t_c, cov_c = self._clear if self._clear is not None else (self.rel.copy(), t, self._link_cov())
         if math.hypot(rel_c[0], rel_c[1]) < p.min_spacing:
-            rel_c, t_c, cov_c = self.rel.copy(), t, self.filter.pose_cov.copy()
+            rel_c, t_c, cov_c = self.rel.copy(), t, self._link_cov()
         parent = self.cur
         bridge = None if self._clear_to(parent, rel_c) else self._bridge(parent, rel_c)
         pose = compose(self.poses[parent], rel_c)
@@ -579,9 +583,7 @@ class LocalGridMapper(Mapper):
         z_cov = np.diag([0.05 ** 2, 0.05 ** 2, 0.02 ** 2])
         if p.match_cov:
             # the match's own uncertainty, as that of j's pose seen from the robot, in the current frame
-            c, s = math.cos(self.rel[2]), math.sin(self.rel[2])
-            r = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            z_cov = z_cov + r @ inverse_covariance(rel_j, match_cov) @ r.T
+            z_cov = z_cov + rotate_covariance(inverse_covariance(rel_j, match_cov), self.rel[2])
         if self._agrees(between(pred, z), cov_j + z_cov + self.filter.pose_cov):
             added = [(self.cur, j, z, z_cov)]
         else:

@@ -74,6 +74,13 @@ def inverse_covariance(z: np.ndarray, cov: np.ndarray) -> np.ndarray:
     return j @ cov @ j.T
 
 
+def rotate_covariance(cov: np.ndarray, yaw: float) -> np.ndarray:
+    """(3, 3) covariance of a pose error expressed in a frame turned by `yaw` (R cov R^T)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    r = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return r @ cov @ r.T
+
+
 def _whitening(constraints: list[Constraint], z: np.ndarray) -> np.ndarray:
     """(M, 3, 3) W with |W e|^2 = e^T cov_e^-1 e, e the residual (its translation in z's frame)."""
     cz, sz = np.cos(z[:, 2]), np.sin(z[:, 2])
@@ -209,12 +216,11 @@ def chain_covariance(poses: np.ndarray, constraints: list[Constraint], source: i
         b = int(pred[k])
         if k == source or b < 0 or not np.isfinite(dist[k]):
             continue
-        rel[k] = compose(rel[b], between(poses[b], poses[k]))
         d = between(poses[b], poses[k])
+        rel[k] = compose(rel[b], d)
         c, s = math.cos(rel[b, 2]), math.sin(rel[b, 2])
         ja = np.array([[1.0, 0.0, -s * d[0] - c * d[1]], [0.0, 1.0, c * d[0] - s * d[1]], [0.0, 0.0, 1.0]])
         q = step[(b, k)] if b < k else inverse_covariance(between(poses[k], poses[b]), step[(k, b)])
         # the step's noise is in b's frame: rotated into the source frame
-        r = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        cov[k] = ja @ cov[b] @ ja.T + r @ q @ r.T
+        cov[k] = ja @ cov[b] @ ja.T + rotate_covariance(q, rel[b, 2])
     return cov
