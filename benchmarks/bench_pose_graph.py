@@ -8,6 +8,7 @@ first) and the largest closure error.
 
     python benchmarks/bench_pose_graph.py aces.episode --poses gt
     python benchmarks/bench_pose_graph.py fhw.episode --outlier 3     # add 3 wrong closures
+    python benchmarks/bench_pose_graph.py fhw.episode -P match_cov=true   # full covariances
 
 GTSAM is not a dependency of topoeval; without it only the built-in back-end is timed.
 """
@@ -44,7 +45,7 @@ def gtsam_optimize(x0: np.ndarray, constraints, kernel: str) -> np.ndarray:
     graph = gtsam.NonlinearFactorGraph()
     graph.add(gtsam.PriorFactorPose2(0, gtsam.Pose2(*x0[0]), gtsam.noiseModel.Constrained.All(3)))
     for c in constraints:
-        base = gtsam.noiseModel.Diagonal.Sigmas(np.array([c.sigma_xy, c.sigma_xy, c.sigma_yaw]))
+        base = gtsam.noiseModel.Gaussian.Covariance(c.covariance())  # the sigmas, or match_cov's full one
         if kernel == "huber":
             model = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(3.0), base)
         elif kernel == "cauchy":
@@ -73,6 +74,7 @@ def main() -> None:
     ap.add_argument("episode")
     ap.add_argument("--poses", default="odom", choices=["odom", "gt"])
     ap.add_argument("--outlier", type=int, default=0, help="add this many wrong closures (seeded, 2-8 m off)")
+    ap.add_argument("-P", dest="params", action="append", default=[], help="mapper parameter NAME=VALUE")
     args = ap.parse_args()
 
     from topoeval.mappers import frames_for, get_mapper
@@ -80,7 +82,8 @@ def main() -> None:
     from topoeval.sim import open_episode
 
     ep = open_episode(args.episode)
-    m = get_mapper("localgrid")
+    params = dict(kv.split("=", 1) for kv in args.params)  # strings: the mapper reads them as the CLI does
+    m = get_mapper("localgrid", **params)
     for f in frames_for(ep, args.poses):
         m.update(f)
     gt = ep.gt_trajectory()
