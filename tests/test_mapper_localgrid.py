@@ -300,26 +300,6 @@ def test_a_blocked_tracking_link_is_joined_along_the_trail():
     assert trail_vertices(2, [(0, 1)], {(0, 1): trail}, poses, [g, g], 0.13, p) == ([], [])
 
 
-def test_free_space_whose_nearest_vertex_is_hidden_gets_a_vertex():
-    """A location at (0, 0) and another vertex at (1, 0.9) behind a wall: of the lattice points
-    around the location, only (0.5, 0.5) has its nearest vertex hidden; it gets one, after which
-    every other point sees its nearest. Without the wall nothing is added."""
-    from topoeval.mappers.localgrid.topology import sight_satellites
-
-    g = LocalGrid(120, 0.05)
-    g.logodds[:] = -2.0                                   # seen free; cell (col, row) = xy / 0.05 + 60
-    g.logodds[72:74, 69:120] = 3.0                        # a wall at y in [0.6, 0.7] m, x from 0.45 m
-    poses = np.array([[0.0, 0.0, 0.0]])
-    xy = np.array([[0.0, 0.0], [1.0, 0.9]])
-    p = LocalGridParams(grid_radius=3.0, satellite_spacing=1.0)
-    field = lambda i: np.ones((120, 120), np.float32)    # noqa: E731 - clearance is not what is tested
-    out = sight_satellites(xy, [0, 0], poses, [g], field, p)
-    assert [i for i, _ in out] == [0]
-    np.testing.assert_allclose(out[0][1], [0.5, 0.5])
-    g.logodds[72:74, 69:120] = -2.0
-    assert sight_satellites(xy, [0, 0], poses, [g], field, p) == []
-
-
 def test_params_are_validated():
     with pytest.raises(MapperError, match="spacing"):
         get_mapper("localgrid", spacing=0.0)

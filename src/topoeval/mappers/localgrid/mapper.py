@@ -67,8 +67,8 @@ class LocalGridParams:
                                        "(the cells' own size); new locations are placed with the full radius, m")
     satellite_spacing: float = param(2.0, "free space farther than this from every vertex gets a vertex of its own (0: none), m")
     satellite_range: float = param(4.0, "such a vertex is at most this far from the location whose grid saw it, m")
-    satellite_sight: bool = param(False, "free space near a location whose nearest vertex its grid shows hidden (no line "
-                                  "of sight) gets a vertex of its own too")
+    satellite_sight: bool = param(True, "free space the grids saw whose nearest vertex is out of sight gets vertices until "
+                                  "it sees one (see docs/localgrid.md)")
     spacing: float = param(1.0, "a new location is made when the robot is this far from every location, m")
     min_spacing: float = param(0.3, "no new location closer than this to the current one, m")
     edge_length: float = param(3.0, "longest edge, m")

@@ -6,7 +6,9 @@ constraints (so that their relative pose is trustworthy), and a segment that kee
 clearance from every occupied cell in both ends' grids, over cells one of them saw free. Where
 free space lies farther than `satellite_spacing` from every vertex (a room's far corner, the far
 side of a table), a vertex is placed there, owned by the location whose grid saw it: it shares
-that location's anchor time and pose, and joins it and nearby locations by the same test.
+that location's anchor time and pose, and joins it and nearby locations by the same test. Where
+free space's nearest vertex is out of sight (behind a wall or a corner), vertices are added until
+it sees one (`sight_vertices`).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
+import numba
 import numpy as np
 
 from ...graph import TopoGraph
@@ -21,7 +24,8 @@ from .grid import LocalGrid, clear_from_centre, segment_check
 from .pose_graph import Constraint, between, chain_lengths, inverse, transform
 
 _LATTICE = 0.5      # candidate free-space vertices, m apart around each location
-_TAKEN_CELL = 0.25  # raster of space that already has a vertex near it, m
+_TAKEN_CELL = 0.25  # raster of space that already has a vertex near it, and of the places tested for sight, m
+_TRIES = 8  # deepest places of a failing cluster tried as its vertex
 
 
 def segment_free(xy0: np.ndarray, xy1: np.ndarray, owners: Sequence[int], poses: np.ndarray, grids: Sequence[LocalGrid],
@@ -125,52 +129,166 @@ def trail_vertices(count: int, edges: list, trails: dict, poses: np.ndarray, gri
     return extra, new_edges
 
 
-def sight_satellites(vertex_xy: np.ndarray, vertex_owner: np.ndarray, poses: np.ndarray, grids: Sequence[LocalGrid],
-                     field_of: Callable[[int], np.ndarray], p) -> list[tuple[int, np.ndarray]]:
-    """Vertices for free space whose nearest vertex is hidden: (owner, map-frame xy) each.
+def sight_vertices(vertex_xy: np.ndarray, vertex_owner: np.ndarray, poses: np.ndarray, grids: Sequence[LocalGrid],
+                   field_of: Callable[[int], np.ndarray], p) -> list[tuple[int, np.ndarray]]:
+    """Vertices for free space whose nearest vertex is out of sight: (owner, map-frame xy) each.
 
     A robot put down somewhere heads for its nearest vertex in a straight line (docs/methodology.md,
-    "Navigation": the strict legs). Candidates are lattice points within `satellite_spacing` of
-    each location (farther out `satellites` places vertices by distance) that its grid saw free,
-    with a straight clear way from the location; one whose nearest vertex (of `vertex_xy`, owned by
-    `vertex_owner`, and those added so far) has an occupied cell on the straight way to it, in this
-    location's grid or in that vertex's owner's, gets a vertex. Open space, where the nearest
-    vertex is in sight, gets none; nor does space a grid left unobserved (it hides nothing known).
+    "Navigation": the strict legs). The places tested are the points of a `_TAKEN_CELL` lattice
+    that a location's grid saw free, within the laser's range and the grid; each is judged in the
+    grid of the nearest such location. A place fails when the straight way to its nearest vertex
+    (of `vertex_xy`, owned by `vertex_owner`, and those added so far) comes closer to an occupied
+    cell of that grid, or of the vertex's owner's, than the place itself is (at most
+    `robot_radius`), or runs over space neither saw free. Greedily, the largest cluster of failing
+    places gets a vertex: of the places nearer than their nearest vertex to most of its members
+    (the deepest first), the one that fixes the most failing places net of those it takes from a
+    vertex they see. A vertex stands only where a location within `satellite_range` sees it in a
+    straight line with the robot's clearance (its owner). A cluster no vertex helps is left, so
+    the loop ends. Open space, whose nearest vertex is in sight, gets none.
     """
-    if len(poses) == 0:
+    from scipy import ndimage
+    from scipy.spatial import cKDTree
+
+    n = len(poses)
+    if n == 0:
         return []
-    local = _lattice(p.satellite_spacing, 0.0)  # farther out, plain satellites fill in
-    xy = np.asarray(vertex_xy, np.float64).reshape(-1, 2)
-    owner = np.asarray(vertex_owner, np.int64)
-    sight = 0.5 * p.resolution
-    out = []
-    for i in range(len(poses)):
+    step = _TAKEN_CELL
+    radius = p.robot_radius
+    vxy = np.asarray(vertex_xy, np.float64).reshape(-1, 2)
+    vowner = np.asarray(vertex_owner, np.int64)
+    reach = min(p.grid_radius, p.max_range)
+    lo = poses[:, :2].min(axis=0) - reach
+    hi = poses[:, :2].max(axis=0) + reach
+    shape = tuple(np.ceil((hi - lo) / step).astype(int)[::-1] + 1)  # rows (y), cols (x)
+    # per lattice cell: the nearest location that saw it free (the place's judge) and its room
+    # there, and the nearest within satellite_range with a clear straight way to it (a vertex's owner)
+    own_d = np.full(shape, np.inf)
+    own = np.full(shape, -1, np.int64)
+    host_d = np.full(shape, np.inf)
+    host = np.full(shape, -1, np.int64)
+    depth = np.zeros(shape)
+    room_of = np.zeros(shape)
+    k = int(reach / step)
+    ox, oy = (a.ravel() for a in np.meshgrid(np.arange(-k, k + 1), np.arange(-k, k + 1)))
+    for i in range(n):
+        c0 = np.rint((poses[i, :2] - lo) / step).astype(int)
+        cols, rows = c0[0] + ox, c0[1] + oy
+        inb = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])
+        rows, cols = rows[inb], cols[inb]
+        world = lo + np.column_stack([cols, rows]) * step
+        d = np.hypot(world[:, 0] - poses[i, 0], world[:, 1] - poses[i, 1])
         g = grids[i]
-        ok = clear_from_centre(g.logodds, field_of(i), g.to_cells(local), p.robot_radius, p.free_threshold)
-        for q in transform(poses[i], local[ok]):
-            d = np.hypot(xy[:, 0] - q[0], xy[:, 1] - q[1])
-            near = int(np.argmin(d))
-            if near == i or d[near] < _LATTICE / 2:  # its own location is in sight by construction
-                continue
-            o = int(owner[near])
-            if _hidden(q, xy[near], poses[i], g, sight, p) or \
-                    (o != i and _hidden(q, xy[near], poses[o], grids[o], sight, p)):
-                out.append((i, q))
-                xy = np.vstack([xy, q[None]])
-                owner = np.append(owner, i)
+        cells = g.to_cells(transform(inverse(poses[i]), world))
+        inside = (d <= reach) & (cells.min(axis=1) >= 1) & (cells.max(axis=1) < g.n - 1)
+        rows, cols, d, cells = rows[inside], cols[inside], d[inside], cells[inside]
+        ci = cells.astype(int)
+        field = field_of(i)
+        room = (g.logodds[ci[:, 1], ci[:, 0]] < p.free_threshold)
+        rows, cols, d, cells, depth_i = rows[room], cols[room], d[room], cells[room], field[ci[room, 1], ci[room, 0]]
+        better = d < own_d[rows, cols]
+        own_d[rows[better], cols[better]] = d[better]
+        own[rows[better], cols[better]] = i
+        room_of[rows[better], cols[better]] = depth_i[better]
+        near = (d <= p.satellite_range) & (d < host_d[rows, cols])
+        if near.any():
+            ok = clear_from_centre(g.logodds, field, cells[near], p.robot_radius, p.free_threshold)
+            r, c = rows[near][ok], cols[near][ok]
+            host_d[r, c] = d[near][ok]
+            host[r, c] = i
+            depth[r, c] = depth_i[near][ok]
+    rc = np.argwhere(own >= 0)
+    if len(rc) == 0 or len(vxy) == 0:
+        return []
+    pts = lo + rc[:, ::-1] * step
+    powner = own[rc[:, 0], rc[:, 1]]
+    res = grids[0].resolution
+    # a place keeps as much clearance on its way as it has, up to the robot's
+    prad = np.clip(room_of[rc[:, 0], rc[:, 1]] - 0.5 * res, 0.5 * res, radius) / res
+    dnear, vnear = cKDTree(vxy).query(pts)
+    vnear = vnear.astype(np.int64)
+
+    def sees(idx: np.ndarray, target: np.ndarray, towner: np.ndarray) -> np.ndarray:
+        """Whether each place idx sees the map-frame point target (owned by towner)."""
+        out = np.zeros(len(idx), bool)
+        keys = powner[idx] * (n + 1) + towner
+        for key in np.unique(keys):
+            sel = np.flatnonzero(keys == key)
+            a, b = int(key // (n + 1)), int(key % (n + 1))
+            ea = _cells_of(pts[idx[sel]], target[sel], poses[a], grids[a])
+            eb = _cells_of(pts[idx[sel]], target[sel], poses[b], grids[b])
+            out[sel] = _sight(grids[a].logodds, grids[b].logodds, ea, eb, prad[idx[sel]],
+                              p.occupied_threshold, p.free_threshold)
+        return out
+
+    all_idx = np.arange(len(pts))
+    failing = (dnear > 1e-6) & ~sees(all_idx, vxy[vnear], vowner[vnear])
+    tree = cKDTree(pts)
+    grid_fail = np.zeros(shape, bool)
+    index = np.full(shape, -1, np.int64)
+    index[rc[:, 0], rc[:, 1]] = all_idx
+    hosted = host[rc[:, 0], rc[:, 1]]
+    out: list[tuple[int, np.ndarray]] = []
+    while failing.any():
+        grid_fail[:] = False
+        grid_fail[rc[failing, 0], rc[failing, 1]] = True
+        labels, count = ndimage.label(grid_fail, structure=np.ones((3, 3), bool))
+        sizes = np.bincount(labels[rc[:, 0], rc[:, 1]][failing], minlength=count + 1)
+        biggest = int(np.argmax(sizes))
+        members = index[labels == biggest]
+        # candidates: places a location sees, nearer to many members than their nearest vertex
+        votes = np.zeros(len(pts), np.int64)
+        for near in tree.query_ball_point(pts[members], dnear[members]):
+            votes[near] += 1
+        votes[hosted < 0] = 0
+        cands = np.flatnonzero(votes)
+        cands = cands[np.lexsort((-depth[rc[cands, 0], rc[cands, 1]], -votes[cands]))[:_TRIES]]
+        best, best_gain, best_sel, best_ok = -1, 0, None, None
+        for c in cands.tolist():
+            sel = np.asarray(tree.query_ball_point(pts[c], float(dnear.max())), np.int64)
+            dc = np.hypot(pts[sel, 0] - pts[c, 0], pts[sel, 1] - pts[c, 1])
+            sel = sel[dc < dnear[sel]]
+            ok = sees(sel, np.repeat(pts[c][None], len(sel), 0), np.full(len(sel), hosted[c], np.int64))
+            ok[sel == c] = True
+            gain = int(np.sum(failing[sel] & ok)) - int(np.sum(~failing[sel] & ~ok))
+            if gain > best_gain:
+                best, best_gain, best_sel, best_ok = c, gain, sel, ok
+        if best < 0:
+            failing[members] = False  # nothing a vertex could do here helps
+            continue
+        out.append((int(hosted[best]), pts[best].copy()))
+        vxy = np.vstack([vxy, pts[best][None]])
+        vowner = np.append(vowner, hosted[best])
+        dnear[best_sel] = np.hypot(pts[best_sel, 0] - pts[best, 0], pts[best_sel, 1] - pts[best, 1])
+        vnear[best_sel] = len(vxy) - 1
+        failing[best_sel] = ~best_ok
     return out
 
 
-def _hidden(xy0: np.ndarray, xy1: np.ndarray, pose: np.ndarray, g: LocalGrid, radius: float, p) -> bool:
-    """An occupied cell of `g` (the grid of the location at `pose`) lies on the map-frame segment
-    xy0-xy1 (within `radius`). Space the grid did not observe hides nothing: it is not known."""
-    ends = transform(inverse(pose), np.array([xy0, xy1])) / g.resolution + g.n / 2.0
-    margin = radius / g.resolution + 1.0
-    if ends.min() < margin or ends.max() > g.n - margin:
-        return False
-    blocked, _ = segment_check(g.logodds, ends[0, 0], ends[0, 1], ends[1, 0], ends[1, 1], radius / g.resolution,
-                               p.occupied_threshold, p.free_threshold)
-    return bool(blocked)
+def _cells_of(xy0: np.ndarray, xy1: np.ndarray, pose: np.ndarray, g: LocalGrid) -> np.ndarray:
+    """(K, 4) cell coordinates (col0, row0, col1, row1) in `g` of the map-frame segments xy0-xy1."""
+    inv = inverse(pose)
+    return np.column_stack([g.to_cells(transform(inv, xy0)), g.to_cells(transform(inv, xy1))])
+
+
+@numba.njit(cache=True, nogil=True)
+def _sight(la, lb, ea, eb, radius, occupied, free):  # pragma: no cover - compiled
+    """(K,) whether each segment (ea in grid la's cells, eb the same in lb's) keeps `radius` cells
+    from the occupied cells of both grids and runs over cells one of them saw free (95%)."""
+    out = np.zeros(ea.shape[0], np.bool_)
+    for k in range(ea.shape[0]):
+        blocked, ka = segment_check(la, ea[k, 0], ea[k, 1], ea[k, 2], ea[k, 3], radius[k], occupied, free)
+        if blocked:
+            continue
+        blocked, kb = segment_check(lb, eb[k, 0], eb[k, 1], eb[k, 2], eb[k, 3], radius[k], occupied, free)
+        if blocked:
+            continue
+        m = min(len(ka), len(kb))
+        seen = 0
+        for s in range(m):
+            if ka[s] or kb[s]:
+                seen += 1
+        out[k] = seen >= 0.95 * m
+    return out
 
 
 def _lattice(reach: float, inner: float) -> np.ndarray:
@@ -222,7 +340,7 @@ def build_graph(poses: np.ndarray, times: Sequence[float], grids: Sequence[Local
     if p.satellite_sight and p.satellite_spacing > 0:
         seen = np.vstack([poses[:, :2], np.array([s for _, s in sats]).reshape(-1, 2)])
         owner = np.r_[np.arange(n), np.array([i for i, _ in sats], np.int64)]
-        sats += sight_satellites(seen, owner, poses, grids, field_of, p)
+        sats += sight_vertices(seen, owner, poses, grids, field_of, p)
     for k, (i, xy) in enumerate(sats):
         here = np.array([xy[0], xy[1], poses[i, 2]])
         edges.append((i, n + k))
