@@ -22,6 +22,8 @@ then the episode's map).
     python benchmarks/bench_metrics.py --slam     # the SLAM-like 2000x2000 map only
     python benchmarks/bench_metrics.py --real --stages   # and the ground truth's stages of each
     python benchmarks/bench_metrics.py --real --threads 1,2   # the evaluation on 1 and on 2 threads
+    python benchmarks/bench_metrics.py --slam --paths both    # only the ground-truth lengths: the
+                                                              # visibility graph beside Polyanya
 """
 
 from __future__ import annotations
@@ -256,6 +258,54 @@ def ground_truth_stages(m: OccupancyMap, pairs) -> None:
           f"{tc:.3f} s CPU, landmarks {lw:.3f} / {lc:.3f} s, {len(pairs.starts)} pair searches {sw:.3f} / {sc:.3f} s")
 
 
+def compare_paths(name: str, m: OccupancyMap, n_pairs: int, which: str) -> None:
+    """The ground-truth lengths of the evaluation's kind of pairs (centres of random cells of the
+    largest free region), by the visibility graph and by Polyanya over the rectangle mesh, each on a
+    fresh copy of the map: CPU beside wall, and the largest difference between their lengths."""
+    from topoeval.metrics import _polyanya as pa
+    from topoeval.metrics import _visibility as v
+    from topoeval.metrics.world import LANDMARKS, GridWorld
+
+    tiny = np.zeros((4, 4), np.uint8)  # compile / load the kernels outside the timing
+    pa.Polyanya(tiny).lengths(np.array([[0.5, 0.5]]), np.array([[3.5, 3.5]]))
+    GridWorld(OccupancyMap(tiny, 1.0)).shortest_path_lengths(np.array([[0.5, 0.5]]), np.array([[3.5, 3.5]]))
+    world = GridWorld(m)
+    labels = world.regions[0]
+    cells = np.argwhere(labels == np.bincount(labels.ravel())[1:].argmax() + 1)
+    pick = cells[np.random.default_rng(0).integers(0, len(cells), (n_pairs, 2))]
+    starts, goals = pick[:, 0, ::-1] + 0.5, pick[:, 1, ::-1] + 0.5
+    print(f"\n== {name}: {m.width}x{m.height} cells, ground-truth lengths of {n_pairs} pairs")
+    got = {}
+    if which in ("vg", "both"):
+        w = GridWorld(m)
+        b, c = w.blocked, w.clear
+        vg, tw, tc = _timed(v.VisibilityGraph, b, c)
+        lm, lw, lc = _timed(v.landmarks, *vg.csr, LANDMARKS)
+        got["vg"], sw, sc = _timed(vg.shortest_paths, lm, starts, goals)
+        print(f"  visibility graph: {len(vg.corners):,} corners, {len(vg.indices) // 2:,} edges; graph {tw:.3f} s wall / "
+              f"{tc:.3f} s CPU, landmarks {lw:.3f} / {lc:.3f} s, searches {sw:.3f} / {sc:.3f} s; "
+              f"total {tw + lw + sw:.3f} s wall / {tc + lc + sc:.3f} s CPU")
+    if which in ("polyanya", "both"):
+        for method in ("runs", "grown"):
+            b = GridWorld(m).blocked
+            p, tw, tc = _timed(pa.Polyanya, b, method)
+            got[method], sw, sc = _timed(p.lengths, starts, goals)
+            pops = p.counts[:, 1]
+            print(f"  Polyanya, {method} mesh: {p.mesh.n_polygons:,} rectangles, {p.mesh.n_vertices:,} vertices; "
+                  f"mesh {tw:.3f} s wall / {tc:.3f} s CPU, searches {sw:.3f} / {sc:.3f} s ({sc / n_pairs * 1e3:.2f} ms "
+                  f"CPU per pair; nodes expanded per search: mean {pops.mean():,.0f}, median {np.median(pops):,.0f}, "
+                  f"max {pops.max():,}); total {tw + sw:.3f} s wall / {tc + sc:.3f} s CPU")
+    if "vg" in got:
+        a = got["vg"]
+        for method in ("runs", "grown"):
+            if method in got:
+                b = got[method]
+                fin = np.isfinite(a) & np.isfinite(b)
+                print(f"  {method} mesh: max |difference| from the visibility graph's lengths "
+                      f"{np.max(np.abs(a[fin] - b[fin]), initial=0.0):.3g} cells; infinite in one only: "
+                      f"{int((np.isinf(a) != np.isinf(b)).sum())}")
+
+
 def run(name: str, m: OccupancyMap, n_vertices: int, n_edges: int, n_pairs: int, budget_s: float,
         stages: bool = False, threads: tuple = ()) -> None:
     import numba
@@ -304,12 +354,29 @@ def main() -> None:
     ap.add_argument("--budget", type=float, default=20.0, help="seconds to spend timing the baseline per floor")
     ap.add_argument("--threads", default="", help="thread counts to time the evaluation with, e.g. 1,2 "
                     "(default: numba's; the ratios use the largest)")
+    ap.add_argument("--paths", choices=("vg", "polyanya", "both"), default="",
+                    help="time only the ground-truth lengths: the visibility graph, Polyanya or both")
+    ap.add_argument("--size", type=int, default=2000, help="with --slam: the SLAM-like map's side in cells")
     ap.add_argument("--only", default="", help="with --real: only the maps whose name contains this")
     args = ap.parse_args()
     threads = tuple(int(t) for t in args.threads.split(",") if t)
     import numba
 
     print(f"numba threads: {numba.get_num_threads()}")
+    if args.paths:
+        maps = [] if args.real else [(f"SLAM-like floor {args.size}", lambda: slam_like(args.size, args.size, 0.05))]
+        if not args.slam:
+            maps += [("Willow Garage (gmapping, greys not free)", willow_map), ("ACES3 from scans, 0.1 m", lambda: aces_map(0.1)),
+                     ("ACES3 from scans, 0.05 m", lambda: aces_map(0.05))]
+        for name, make in maps:
+            if args.only and args.only not in name:
+                continue
+            m = make()
+            if m is None:
+                print(f"\n== {name}: skipped (../shared/data is not present)")
+                continue
+            compare_paths(name, m, 1000, args.paths)
+        return
     if args.slam:
         run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages, threads)
         return
