@@ -315,6 +315,352 @@ def tile_candidates(points, h, w, block, reach):
     return ptr, idx
 
 
+# --- coverage: a visibility sweep per viewpoint ------------------------------------------------
+# The sweep answers "seen" or "hidden" only where the answer holds with a margin: the segment stays
+# _DELTA cells away from every blocked cell, or passes _DELTA deep through one. Those answers are
+# the segment test's own (its tolerances are 1e-9 cells); every other cell gets the segment test.
+_DELTA = 1e-5
+_STOL = 1e-10  # on slopes: far above their rounding, far below _DELTA / the longest view
+_SPAN = 1.0 + 1e-6  # a cone holds the directions with |v| <= u
+
+
+@njit(cache=True, inline="always")
+def _cone_square(cone, r, c, px, py):
+    """Cell (r, c) as [u0, u1] x [v0, v1] in the cone's frame: u along its axis, outward from
+    (px, py), v across (x or y, not mirrored). Cones: 0 +x, 1 -x, 2 +y, 3 -y."""
+    if cone == 0:
+        return c - px, c + 1.0 - px, r - py, r + 1.0 - py
+    if cone == 1:
+        return px - (c + 1.0), px - c, r - py, r + 1.0 - py
+    if cone == 2:
+        return r - py, r + 1.0 - py, c - px, c + 1.0 - px
+    return py - (r + 1.0), py - r, c - px, c + 1.0 - px
+
+
+@njit(cache=True, inline="always")
+def _slopes(u0, u1, v0, v1, grow):
+    """Slopes v / u of the rays from the origin into u > 0 that meet the square grown by _DELTA
+    (closed interval, widened by _STOL), or its _DELTA-shrunk interior (open, narrowed by _STOL).
+    Empty when lo > hi."""
+    d = _DELTA if grow else -_DELTA
+    t = _STOL if grow else -_STOL
+    u0 -= d
+    u1 += d
+    v0 -= d
+    v1 += d
+    if u1 <= 0.0:
+        return 1.0, -1.0
+    if u0 > 0.0:
+        lo = min(v0 / u0, v0 / u1)
+        hi = max(v1 / u0, v1 / u1)
+    elif v0 > 0.0:
+        lo = v0 / u1
+        hi = np.inf
+    elif v1 < 0.0:
+        lo = -np.inf
+        hi = v1 / u1
+    elif grow:
+        return -np.inf, np.inf
+    else:
+        return 1.0, -1.0
+    return lo - t, hi + t
+
+
+@njit(cache=True, inline="always")
+def _merge(alo, ahi, na, blo, bhi, nb, olo, ohi, closed):
+    """Union of two lists of intervals sorted by start (the first disjoint) into olo, ohi; closed
+    intervals join when they touch, open ones only when they overlap."""
+    i = 0
+    j = 0
+    n = 0
+    while i < na or j < nb:
+        if j >= nb or (i < na and alo[i] <= blo[j]):
+            lo = alo[i]
+            hi = ahi[i]
+            i += 1
+        else:
+            lo = blo[j]
+            hi = bhi[j]
+            j += 1
+        if n > 0 and (lo < ohi[n - 1] or (closed and lo == ohi[n - 1])):
+            if hi > ohi[n - 1]:
+                ohi[n - 1] = hi
+        else:
+            olo[n] = lo
+            ohi[n] = hi
+            n += 1
+    return n
+
+
+@njit(cache=True, inline="always")
+def _see(blocked, clear, st, stt, px, py, r, c, r2):
+    """The plain rule for one cell not yet seen: within the radius and a free segment to its centre."""
+    if st[r, c] == 2:
+        cx = c + 0.5
+        cy = r + 0.5
+        if (cx - px) ** 2 + (cy - py) ** 2 <= r2 and not segment_blocked_fast(blocked, clear, px, py, cx, cy):
+            st[r, c] = 0
+            stt[c, r] = 0
+
+
+@njit(cache=True, inline="always")
+def _sort_intervals(lo, hi, n):
+    for i in range(1, n):
+        a = lo[i]
+        b = hi[i]
+        j = i - 1
+        while j >= 0 and lo[j] > a:
+            lo[j + 1] = lo[j]
+            hi[j + 1] = hi[j]
+            j -= 1
+        lo[j + 1] = a
+        hi[j + 1] = b
+
+
+@njit(cache=True)
+def _sweep_cone(blocked, clear, st, stt, px, py, radius, r2, cone, buf):
+    """Mark the cells of one cone (|v| <= u, outside p's 3x3 cells) that p sees. Columns are
+    swept outward, keeping the open slope intervals (v / u) certainly hidden (hlo, hhi) and the
+    closed ones that pass within _DELTA of a blocked cell (glo, ghi); a column visits only the rows
+    not certainly hidden."""
+    h, w = blocked.shape
+    r0 = int(math.floor(py))
+    c0 = int(math.floor(px))
+    horizontal = cone < 2
+    m0 = c0 if horizontal else r0
+    n0 = r0 if horizontal else c0
+    sgn = 1 if cone % 2 == 0 else -1
+    mlen = w if horizontal else h
+    nlen = h if horizontal else w
+    pn = py if horizontal else px
+    hlo, hhi, glo, ghi, tlo, thi, nhlo, nhhi, nglo, nghi = buf
+    lines = stt if horizontal else st  # line m holds the cells of column (or row) m, contiguous
+    words = lines.view(np.uint64)  # eight cells at a time: most are seen already
+    # the cells beside p, behind and in its column, before any column ahead
+    nnh = 0
+    nng = 0
+    for m in (m0 - sgn, m0):
+        if m < 0 or m >= mlen:
+            continue
+        for n in range(max(0, n0 - 2), min(nlen, n0 + 3)):
+            r = n if horizontal else m
+            c = m if horizontal else n
+            if blocked[r, c]:
+                u0, u1, v0, v1 = _cone_square(cone, r, c, px, py)
+                a, b = _slopes(u0, u1, v0, v1, True)
+                if a <= b:
+                    nglo[nng] = a
+                    nghi[nng] = b
+                    nng += 1
+                a, b = _slopes(u0, u1, v0, v1, False)
+                if a < b:
+                    nhlo[nnh] = a
+                    nhhi[nnh] = b
+                    nnh += 1
+    _sort_intervals(nglo, nghi, nng)
+    _sort_intervals(nhlo, nhhi, nnh)
+    nh = _merge(hlo, hhi, 0, nhlo, nhhi, nnh, hlo, hhi, False)  # into empty lists: in place
+    ng = _merge(glo, ghi, 0, nglo, nghi, nng, glo, ghi, True)
+    m = m0
+    while True:
+        m += sgn
+        if m < 0 or m >= mlen:
+            break
+        u0, u1, _, _ = _cone_square(cone, m if not horizontal else 0, m if horizontal else 0, px, py)
+        if u0 > radius:
+            break
+        nnh = 0
+        nng = 0
+        last = -1  # the last row visited in this column
+        hp = 0
+        gp = 0
+        cur = -_SPAN
+        k = 0
+        any_gap = False
+        while cur <= _SPAN:
+            while k < nh and hhi[k] <= cur:
+                k += 1
+            if k < nh and hlo[k] < cur:  # cur is hidden: the gap starts where this interval ends
+                cur = hhi[k]
+                k += 1
+                continue
+            end = min(hlo[k], _SPAN) if k < nh else _SPAN
+            any_gap = True
+            # the rows whose cells meet the gap's directions within this column, and one more each side
+            vlo = min(cur * u0, cur * u1)
+            vhi = max(end * u0, end * u1)
+            lo_n = max(int(math.floor(pn + vlo)) - 1, last + 1, 0)
+            hi_n = min(int(math.floor(pn + vhi)) + 1, nlen - 1)
+            n = lo_n - 1
+            while n < hi_n:
+                n += 1
+                if n & 7 == 0 and n + 7 <= hi_n and words[m, n >> 3] == 0:
+                    n += 7
+                    continue
+                state = lines[m, n]
+                if state == 0:
+                    continue  # free and seen already, or not scored
+                r = n if horizontal else m
+                c = m if horizontal else n
+                if state == 1:
+                    b0, b1, b2, b3 = _cone_square(cone, r, c, px, py)
+                    a, b = _slopes(b0, b1, b2, b3, True)
+                    if a <= b and b >= -_SPAN and a <= _SPAN:
+                        nglo[nng] = a
+                        nghi[nng] = b
+                        nng += 1
+                    a, b = _slopes(b0, b1, b2, b3, False)
+                    if a < b and b >= -_SPAN and a <= _SPAN:
+                        nhlo[nnh] = a
+                        nhhi[nnh] = b
+                        nnh += 1
+                    continue
+                if abs(r - r0) <= 1 and abs(c - c0) <= 1:
+                    continue
+                cx = c + 0.5
+                cy = r + 0.5
+                du = cx - px
+                dv = cy - py
+                if cone == 0:
+                    if not (du > 0.0 and abs(dv) <= du):
+                        continue
+                    s = dv / du
+                elif cone == 1:
+                    if not (du < 0.0 and abs(dv) <= -du):
+                        continue
+                    s = dv / -du
+                elif cone == 2:
+                    if not (dv > 0.0 and abs(du) < dv):
+                        continue
+                    s = du / dv
+                else:
+                    if not (dv < 0.0 and abs(du) < -dv):
+                        continue
+                    s = du / -dv
+                if (cx - px) ** 2 + (cy - py) ** 2 > r2:
+                    continue
+                while hp < nh and hhi[hp] <= s:
+                    hp += 1
+                if hp < nh and hlo[hp] < s:
+                    continue  # certainly hidden
+                while gp < ng and ghi[gp] < s:
+                    gp += 1
+                if (not (gp < ng and glo[gp] <= s) and abs(s) <= 1.0 - 3.0 * _DELTA) or \
+                        not segment_blocked_fast(blocked, clear, px, py, cx, cy):  # certainly seen, or seen
+                    st[r, c] = 0
+                    stt[c, r] = 0
+            last = max(last, hi_n)
+            if k >= nh or end >= _SPAN:
+                break
+            cur = hhi[k]
+            k += 1
+        if not any_gap:
+            break
+        if nnh:
+            _sort_intervals(nhlo, nhhi, nnh)
+            nh = _merge(hlo, hhi, nh, nhlo, nhhi, nnh, tlo, thi, False)
+            for i in range(nh):
+                hlo[i] = tlo[i]
+                hhi[i] = thi[i]
+        if nng:
+            _sort_intervals(nglo, nghi, nng)
+            ng = _merge(glo, ghi, ng, nglo, nghi, nng, tlo, thi, True)
+            for i in range(ng):
+                glo[i] = tlo[i]
+                ghi[i] = thi[i]
+        if max(nh, ng) + nlen + 16 > hlo.shape[0]:  # room for the next column's intervals
+            size = 2 * (max(nh, ng) + nlen + 16)
+            hlo = _grown(hlo, nh, size)
+            hhi = _grown(hhi, nh, size)
+            glo = _grown(glo, ng, size)
+            ghi = _grown(ghi, ng, size)
+            tlo = np.empty(size)
+            thi = np.empty(size)
+    return hlo, hhi, glo, ghi, tlo, thi, nhlo, nhhi, nglo, nghi
+
+
+@njit(cache=True)
+def _grown(a, n, size):
+    b = np.empty(size)
+    b[:n] = a[:n]
+    return b
+
+
+@njit(cache=True)
+def _sweep_view(blocked, clear, st, stt, px, py, radius, r2, buf):
+    """Clear in st (and stt, its transpose) the cells still to be seen that (px, py) sees within the radius."""
+    h, w = blocked.shape
+    if not _near_grid(blocked, px, py) or _point_blocked(blocked, _snap(px), _snap(py)):
+        return buf  # every segment from here is blocked
+    d = 2.0 * _DELTA
+    near = not (d <= px <= w - d and d <= py <= h - d)
+    if not near:
+        for r in range(int(math.floor(py - d)), int(math.floor(py + d)) + 1):
+            for c in range(int(math.floor(px - d)), int(math.floor(px + d)) + 1):
+                near = near or _cell_blocked(blocked, r, c)
+    if near:  # within 2 _DELTA of a blocked cell or the grid's edge: the plain rule everywhere
+        rlo = int(max(0.0, math.floor(py - radius) - 1.0))
+        rhi = int(min(h - 1.0, math.floor(py + radius) + 1.0))
+        clo = int(max(0.0, math.floor(px - radius) - 1.0))
+        chi = int(min(w - 1.0, math.floor(px + radius) + 1.0))
+        for r in range(rlo, rhi + 1):
+            for c in range(clo, chi + 1):
+                _see(blocked, clear, st, stt, px, py, r, c, r2)
+        return buf
+    r0 = int(math.floor(py))
+    c0 = int(math.floor(px))
+    for r in range(max(0, r0 - 1), min(h, r0 + 2)):
+        for c in range(max(0, c0 - 1), min(w, c0 + 2)):
+            _see(blocked, clear, st, stt, px, py, r, c, r2)
+    for cone in range(4):
+        buf = _sweep_cone(blocked, clear, st, stt, px, py, radius, r2, cone, buf)
+    return buf
+
+
+@njit(cache=True, parallel=True)
+def coverage_sweep(blocked, clear, region, points, radius, order, chunk_ptr):
+    """Cells of `region` whose centre some point sees (free segment) within `radius` (cells):
+    the same cells as `coverage_blocks`, found by a visibility sweep from each point.
+
+    Points order[chunk_ptr[i]:chunk_ptr[i + 1]] are swept in chunk i, which keeps each cell's state
+    (0 nothing to do, 1 blocked, 2 still to be seen) in the grid's layout and transposed (a cell
+    seen is not looked at again); the chunks' seen cells are joined at the end, so the result does
+    not depend on the chunks.
+    """
+    h, w = region.shape
+    nch = chunk_ptr.shape[0] - 1
+    hp = (h + 7) // 8 * 8  # lines padded to whole words
+    wp = (w + 7) // 8 * 8
+    base = np.zeros((h, wp), dtype=np.uint8)
+    for r in prange(h):
+        for c in range(w):
+            base[r, c] = 1 if blocked[r, c] else (2 if region[r, c] else 0)
+    states = np.empty((max(nch, 1), h, wp), dtype=np.uint8)
+    r2 = radius * radius
+    size = 2 * max(h, w) + 32
+    for ch in prange(nch):
+        st = states[ch]
+        st[:, :] = base
+        stt = np.zeros((w, hp), dtype=np.uint8)
+        for r in range(h):
+            for c in range(w):
+                stt[c, r] = base[r, c]
+        buf = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size),
+               np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
+        for j in range(chunk_ptr[ch], chunk_ptr[ch + 1]):
+            p = order[j]
+            buf = _sweep_view(blocked, clear, st, stt, points[p, 0], points[p, 1], radius, r2, buf)
+    out = np.zeros((h, w), dtype=np.bool_)
+    for r in prange(h):
+        for c in range(w):
+            if base[r, c] == 2:
+                for ch in range(nch):
+                    if states[ch, r, c] == 0:
+                        out[r, c] = True
+                        break
+    return out
+
+
 # --- graph paths -------------------------------------------------------------------------------
 @njit(cache=True)
 def _heap_push(hk, hv, size, key, val):

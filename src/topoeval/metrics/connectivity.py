@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
@@ -61,11 +62,18 @@ def coverage_mask(world: GridWorld, viewpoints: np.ndarray, region_mask: np.ndar
     if len(viewpoints) == 0 or not region_mask.any():
         return np.zeros(region_mask.shape, bool)
     pts = world.to_cells(viewpoints)
-    block = 16
     h, w = region_mask.shape
     # no cell is farther than the grid's diagonal from a viewpoint that can see it
     radius = min(radius_m / world.map.resolution, math.hypot(h, w) + 2.0)
-    # every viewpoint within the radius of some cell of a tile, nearest to the tile's centre first
-    ptr, idx = k.tile_candidates(pts, h, w, block, radius + block * 0.7072)
-    return k.coverage_blocks(world.raw_blocked, world.raw_clear, np.ascontiguousarray(region_mask), pts, radius,
-                             block, ptr, idx)
+    order, chunks = sweep_chunks(pts, numba.get_num_threads(), h * w)
+    return k.coverage_sweep(world.raw_blocked, world.raw_clear, np.ascontiguousarray(region_mask), pts, radius,
+                            order, chunks)
+
+
+def sweep_chunks(pts: np.ndarray, threads: int, cells: int) -> tuple[np.ndarray, np.ndarray]:
+    """The viewpoints in tile order (neighbours see the same cells), cut into chunks of about equal
+    size: two per thread, fewer when their masks would take more than 256 MB."""
+    tile = np.nan_to_num(np.floor(pts / 32.0), nan=0.0, posinf=1e6, neginf=-1e6).clip(-1e6, 1e6)
+    order = np.lexsort((tile[:, 0], tile[:, 1])).astype(np.int64)
+    n = max(1, min(2 * threads, len(pts), (256 << 20) // max(cells, 1)))
+    return order, np.linspace(0, len(pts), n + 1).round().astype(np.int64)
