@@ -25,7 +25,8 @@ from .pose_graph import Constraint, between, chain_lengths, inverse, transform
 
 _LATTICE = 0.5      # candidate free-space vertices, m apart around each location
 _TAKEN_CELL = 0.25  # raster of space that already has a vertex near it, and of the places tested for sight, m
-_TRIES = 8  # deepest places of a failing cluster tried as its vertex
+_BLOCK = 1.0  # side of the blocks places are grouped in, m
+_TRIES = 16  # candidate places tried per vertex added (the most votes first, then the deepest)
 
 
 def segment_free(xy0: np.ndarray, xy1: np.ndarray, owners: Sequence[int], poses: np.ndarray, grids: Sequence[LocalGrid],
@@ -140,9 +141,9 @@ def sight_vertices(vertex_xy: np.ndarray, vertex_owner: np.ndarray, poses: np.nd
     (of `vertex_xy`, owned by `vertex_owner`, and those added so far) comes closer to an occupied
     cell of that grid, or of the vertex's owner's, than the place itself is (at most
     `robot_radius`), or runs over space neither saw free. Greedily, the largest cluster of failing
-    places gets a vertex: of the places nearer than their nearest vertex to most of its members
-    (the deepest first), the one that fixes the most failing places net of those it takes from a
-    vertex they see. A vertex stands only where a location within `satellite_range` sees it in a
+    places gets a vertex: of the `_TRIES` places nearer to the most of its members than their
+    nearest vertex is (the deepest, farthest from obstacles, first among equals), the one that
+    fixes the most failing places net of those it would take from a vertex they see. A vertex stands only where a location within `satellite_range` sees it in a
     straight line with the robot's clearance (its owner). A cluster no vertex helps is left, so
     the loop ends. Open space, whose nearest vertex is in sight, gets none.
     """
@@ -205,69 +206,99 @@ def sight_vertices(vertex_xy: np.ndarray, vertex_owner: np.ndarray, poses: np.nd
     # a place keeps as much clearance on its way as it has, up to the robot's
     prad = np.clip(room_of[rc[:, 0], rc[:, 1]] - 0.5 * res, 0.5 * res, radius) / res
     dnear, vnear = cKDTree(vxy).query(pts)
-    vnear = vnear.astype(np.int64)
+
+    inv = np.array([inverse(q) for q in poses])
+    half = grids[0].n / 2.0
+
+    def cells_in(xy: np.ndarray, who: np.ndarray) -> np.ndarray:
+        """(K, 2) cell coordinates of map-frame points xy in the grids of locations `who`."""
+        c, s_ = np.cos(inv[who, 2]), np.sin(inv[who, 2])
+        x = c * xy[:, 0] - s_ * xy[:, 1] + inv[who, 0]
+        y = s_ * xy[:, 0] + c * xy[:, 1] + inv[who, 1]
+        return np.column_stack([x, y]) / res + half
 
     def sees(idx: np.ndarray, target: np.ndarray, towner: np.ndarray) -> np.ndarray:
         """Whether each place idx sees the map-frame point target (owned by towner)."""
         out = np.zeros(len(idx), bool)
-        keys = powner[idx] * (n + 1) + towner
-        for key in np.unique(keys):
-            sel = np.flatnonzero(keys == key)
-            a, b = int(key // (n + 1)), int(key % (n + 1))
-            ea = _cells_of(pts[idx[sel]], target[sel], poses[a], grids[a])
-            eb = _cells_of(pts[idx[sel]], target[sel], poses[b], grids[b])
-            out[sel] = _sight(grids[a].logodds, grids[b].logodds, ea, eb, prad[idx[sel]],
+        if len(idx) == 0:
+            return out
+        a_of = powner[idx]
+        ends_a = np.hstack([cells_in(pts[idx], a_of), cells_in(target, a_of)])
+        ends_b = np.hstack([cells_in(pts[idx], towner), cells_in(target, towner)])
+        keys = a_of * (n + 1) + towner
+        order = np.argsort(keys, kind="stable")
+        bounds = np.flatnonzero(np.diff(keys[order])) + 1
+        for sel in np.split(order, bounds):
+            a, b = int(a_of[sel[0]]), int(towner[sel[0]])
+            out[sel] = _sight(grids[a].logodds, grids[b].logodds, ends_a[sel], ends_b[sel], prad[idx[sel]],
                               p.occupied_threshold, p.free_threshold)
         return out
 
-    all_idx = np.arange(len(pts))
-    failing = (dnear > 1e-6) & ~sees(all_idx, vxy[vnear], vowner[vnear])
+    failing = (dnear > 1e-6) & ~sees(np.arange(len(pts)), vxy[vnear], vowner[vnear])
     tree = cKDTree(pts)
-    grid_fail = np.zeros(shape, bool)
-    index = np.full(shape, -1, np.int64)
-    index[rc[:, 0], rc[:, 1]] = all_idx
     hosted = host[rc[:, 0], rc[:, 1]]
     out: list[tuple[int, np.ndarray]] = []
-    while failing.any():
-        grid_fail[:] = False
-        grid_fail[rc[failing, 0], rc[failing, 1]] = True
-        labels, count = ndimage.label(grid_fail, structure=np.ones((3, 3), bool))
-        sizes = np.bincount(labels[rc[:, 0], rc[:, 1]][failing], minlength=count + 1)
-        biggest = int(np.argmax(sizes))
-        members = index[labels == biggest]
+    # blocks of places and the largest distance to a nearest vertex in each (it only shrinks), so
+    # that the places a new vertex could be nearest to are looked for in the blocks it can reach
+    keys = np.floor((pts - lo) / _BLOCK).astype(np.int64)
+    ids, block = np.unique(keys[:, 0] * (shape[0] + 1) + keys[:, 1], return_inverse=True)
+    block = block.ravel()
+    bmid = lo + (np.column_stack([ids // (shape[0] + 1), ids % (shape[0] + 1)]) + 0.5) * _BLOCK
+    bmax = np.zeros(len(ids))
+    np.maximum.at(bmax, block, dnear)
+    by_block = np.argsort(block, kind="stable")
+    bstart = np.searchsorted(block[by_block], np.arange(len(ids)))
+    bend = np.searchsorted(block[by_block], np.arange(len(ids)), side="right")
+
+    def fix(members: np.ndarray) -> bool:
+        """Add the vertex that helps the failing `members` most; False when none helps."""
         # candidates: places a location sees, nearer to many members than their nearest vertex
-        votes = np.zeros(len(pts), np.int64)
-        for near in tree.query_ball_point(pts[members], dnear[members]):
-            votes[near] += 1
+        near = tree.query_ball_point(pts[members], dnear[members])
+        votes = np.bincount(np.concatenate([np.asarray(q, np.int64) for q in near]), minlength=len(pts))
         votes[hosted < 0] = 0
         cands = np.flatnonzero(votes)
         cands = cands[np.lexsort((-depth[rc[cands, 0], rc[cands, 1]], -votes[cands]))[:_TRIES]]
-        best, best_gain, best_sel, best_ok = -1, 0, None, None
+        # the places each candidate would become the nearest vertex of, all judged in one go
+        sels = []
         for c in cands.tolist():
-            sel = np.asarray(tree.query_ball_point(pts[c], float(dnear.max())), np.int64)
-            dc = np.hypot(pts[sel, 0] - pts[c, 0], pts[sel, 1] - pts[c, 1])
-            sel = sel[dc < dnear[sel]]
-            ok = sees(sel, np.repeat(pts[c][None], len(sel), 0), np.full(len(sel), hosted[c], np.int64))
-            ok[sel == c] = True
+            gap = np.hypot(np.maximum(np.abs(pts[c, 0] - bmid[:, 0]) - _BLOCK / 2, 0.0),
+                           np.maximum(np.abs(pts[c, 1] - bmid[:, 1]) - _BLOCK / 2, 0.0))
+            reach_b = np.flatnonzero(gap < bmax)
+            counts = bend[reach_b] - bstart[reach_b]
+            sel = by_block[np.repeat(bstart[reach_b] - np.cumsum(counts) + counts, counts) + np.arange(counts.sum())]
+            sels.append(sel[np.hypot(pts[sel, 0] - pts[c, 0], pts[sel, 1] - pts[c, 1]) < dnear[sel]])
+        lens = [len(q) for q in sels]
+        every = np.concatenate(sels) if sels else np.zeros(0, np.int64)
+        seen = sees(every, np.repeat(pts[cands], lens, axis=0), np.repeat(hosted[cands], lens))
+        best, best_gain, best_sel, best_ok = -1, 0, every, seen
+        for c, sel, ok in zip(cands.tolist(), sels, np.split(seen, np.cumsum(lens)[:-1])):
+            ok = ok | (sel == c)
             gain = int(np.sum(failing[sel] & ok)) - int(np.sum(~failing[sel] & ~ok))
             if gain > best_gain:
                 best, best_gain, best_sel, best_ok = c, gain, sel, ok
         if best < 0:
             failing[members] = False  # nothing a vertex could do here helps
-            continue
+            return False
         out.append((int(hosted[best]), pts[best].copy()))
-        vxy = np.vstack([vxy, pts[best][None]])
-        vowner = np.append(vowner, hosted[best])
         dnear[best_sel] = np.hypot(pts[best_sel, 0] - pts[best, 0], pts[best_sel, 1] - pts[best, 1])
-        vnear[best_sel] = len(vxy) - 1
         failing[best_sel] = ~best_ok
+        return True
+
+    grid_fail = np.zeros(shape, bool)
+    while failing.any():
+        # clusters of failing places, largest first; each is worked on until it is fixed or left
+        grid_fail[:] = False
+        grid_fail[rc[failing, 0], rc[failing, 1]] = True
+        labels = ndimage.label(grid_fail, structure=np.ones((3, 3), bool))[0][rc[:, 0], rc[:, 1]]
+        todo = np.flatnonzero(failing)
+        todo = todo[np.argsort(labels[todo], kind="stable")]
+        groups = np.split(todo, np.flatnonzero(np.diff(labels[todo])) + 1)
+        for cluster in sorted(groups, key=len, reverse=True):
+            while True:
+                members = cluster[failing[cluster]]
+                if len(members) == 0 or not fix(members):
+                    break
     return out
-
-
-def _cells_of(xy0: np.ndarray, xy1: np.ndarray, pose: np.ndarray, g: LocalGrid) -> np.ndarray:
-    """(K, 4) cell coordinates (col0, row0, col1, row1) in `g` of the map-frame segments xy0-xy1."""
-    inv = inverse(pose)
-    return np.column_stack([g.to_cells(transform(inv, xy0)), g.to_cells(transform(inv, xy1))])
 
 
 @numba.njit(cache=True, nogil=True)
