@@ -22,6 +22,25 @@ import numpy as np
 from .pose_graph import between, compose, wrap
 
 
+def search_window(cov: np.ndarray, sigmas: float, cell: float, lever: float,
+                  max_xy: float) -> tuple[float, float] | None:
+    """The (xy, yaw) half-window a scan's pose is searched over: `sigmas` standard deviations of
+    the predicted pose (covariance `cov`, 3 x 3), or None where Gauss-Newton from the prediction
+    reaches that far (about 3 cells, the heading's swing at `lever` metres included).
+
+    No fixed cap below what the prediction's uncertainty asks: after a gap in the data (a log
+    whose scans pause for tens of seconds while the odometry's biases run on) the heading may
+    be off by a radian, and a window that stops short of the truth makes the best match a wrong
+    one. The position is searched at most `max_xy` (the grid's extent) and the heading at most
+    a full turn.
+    """
+    sxy = sigmas * math.sqrt(max(float(np.linalg.eigvalsh(cov[:2, :2]).max()), 0.0))
+    syaw = sigmas * math.sqrt(max(float(cov[2, 2]), 0.0))
+    if sxy <= 3 * cell and syaw * lever <= 3 * cell:
+        return None
+    return min(sxy, max_xy), min(syaw, math.pi)
+
+
 class PoseFilter:
     """pose: (3,) robot in the current location's frame; bias: (2,); cov: (5, 5)."""
 
