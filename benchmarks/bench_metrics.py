@@ -22,8 +22,8 @@ then the episode's map).
     python benchmarks/bench_metrics.py --slam     # the SLAM-like 2000x2000 map only
     python benchmarks/bench_metrics.py --real --stages   # and the ground truth's stages of each
     python benchmarks/bench_metrics.py --real --threads 1,2   # the evaluation on 1 and on 2 threads
-    python benchmarks/bench_metrics.py --slam --paths both    # only the ground-truth lengths: the
-                                                              # visibility graph beside Polyanya
+    python benchmarks/bench_metrics.py --paths both    # only the ground-truth lengths, on the SLAM-like
+                                                       # and real maps: visibility graph and Polyanya
 """
 
 from __future__ import annotations
@@ -258,10 +258,11 @@ def ground_truth_stages(m: OccupancyMap, pairs) -> None:
           f"{tc:.3f} s CPU, landmarks {lw:.3f} / {lc:.3f} s, {len(pairs.starts)} pair searches {sw:.3f} / {sc:.3f} s")
 
 
-def compare_paths(name: str, m: OccupancyMap, n_pairs: int, which: str) -> None:
+def compare_paths(name: str, m: OccupancyMap, n_pairs: int, which: str, landmarks: int = 16) -> None:
     """The ground-truth lengths of the evaluation's kind of pairs (centres of random cells of the
-    largest free region), by the visibility graph and by Polyanya over the rectangle mesh, each on a
-    fresh copy of the map: CPU beside wall, and the largest difference between their lengths."""
+    largest free region), by the visibility graph and by Polyanya over the rectangle mesh (both
+    meshes; the "runs" one with landmark bounds too), each on a fresh copy of the map: CPU beside
+    wall, and the largest difference between their lengths."""
     from topoeval.metrics import _polyanya as pa
     from topoeval.metrics import _visibility as v
     from topoeval.metrics.world import LANDMARKS, GridWorld
@@ -286,22 +287,23 @@ def compare_paths(name: str, m: OccupancyMap, n_pairs: int, which: str) -> None:
               f"{tc:.3f} s CPU, landmarks {lw:.3f} / {lc:.3f} s, searches {sw:.3f} / {sc:.3f} s; "
               f"total {tw + lw + sw:.3f} s wall / {tc + lc + sc:.3f} s CPU")
     if which in ("polyanya", "both"):
-        for method in ("runs", "grown"):
+        for method, k in [("runs", 0), ("grown", 0)] + ([("runs", landmarks)] if landmarks else []):
             b = GridWorld(m).blocked
             p, tw, tc = _timed(pa.Polyanya, b, method)
-            got[method], sw, sc = _timed(p.lengths, starts, goals)
+            key = method if not k else f"{method}, {k} landmarks"
+            got[key], sw, sc = _timed(p.lengths, starts, goals, k)
             pops = p.counts[:, 1]
-            print(f"  Polyanya, {method} mesh: {p.mesh.n_polygons:,} rectangles, {p.mesh.n_vertices:,} vertices; "
+            print(f"  Polyanya, {key}: {p.mesh.n_polygons:,} rectangles, {p.mesh.n_vertices:,} vertices; "
                   f"mesh {tw:.3f} s wall / {tc:.3f} s CPU, searches {sw:.3f} / {sc:.3f} s ({sc / n_pairs * 1e3:.2f} ms "
                   f"CPU per pair; nodes expanded per search: mean {pops.mean():,.0f}, median {np.median(pops):,.0f}, "
                   f"max {pops.max():,}); total {tw + sw:.3f} s wall / {tc + sc:.3f} s CPU")
     if "vg" in got:
         a = got["vg"]
-        for method in ("runs", "grown"):
+        for method in [k for k in got if k != "vg"]:
             if method in got:
                 b = got[method]
                 fin = np.isfinite(a) & np.isfinite(b)
-                print(f"  {method} mesh: max |difference| from the visibility graph's lengths "
+                print(f"  {method}: max |difference| from the visibility graph's lengths "
                       f"{np.max(np.abs(a[fin] - b[fin]), initial=0.0):.3g} cells; infinite in one only: "
                       f"{int((np.isinf(a) != np.isinf(b)).sum())}")
 
@@ -356,7 +358,9 @@ def main() -> None:
                     "(default: numba's; the ratios use the largest)")
     ap.add_argument("--paths", choices=("vg", "polyanya", "both"), default="",
                     help="time only the ground-truth lengths: the visibility graph, Polyanya or both")
-    ap.add_argument("--size", type=int, default=2000, help="with --slam: the SLAM-like map's side in cells")
+    ap.add_argument("--size", type=int, default=0, help="with --paths: only the SLAM-like map of this side in cells "
+                    "(default: 2000 and 1000)")
+    ap.add_argument("--landmarks", type=int, default=16, help="with --paths: Polyanya's landmarks (0: none)")
     ap.add_argument("--only", default="", help="with --real: only the maps whose name contains this")
     args = ap.parse_args()
     threads = tuple(int(t) for t in args.threads.split(",") if t)
@@ -364,7 +368,8 @@ def main() -> None:
 
     print(f"numba threads: {numba.get_num_threads()}")
     if args.paths:
-        maps = [] if args.real else [(f"SLAM-like floor {args.size}", lambda: slam_like(args.size, args.size, 0.05))]
+        sizes = (args.size,) if args.size else (2000, 1000)
+        maps = [] if args.real else [(f"SLAM-like floor {n}x{n}", lambda n=n: slam_like(n, n, 0.05)) for n in sizes]
         if not args.slam:
             maps += [("Willow Garage (gmapping, greys not free)", willow_map), ("ACES3 from scans, 0.1 m", lambda: aces_map(0.1)),
                      ("ACES3 from scans, 0.05 m", lambda: aces_map(0.05))]
@@ -375,7 +380,7 @@ def main() -> None:
             if m is None:
                 print(f"\n== {name}: skipped (../shared/data is not present)")
                 continue
-            compare_paths(name, m, 1000, args.paths)
+            compare_paths(name, m, 1000, args.paths, args.landmarks)
         return
     if args.slam:
         run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages, threads)

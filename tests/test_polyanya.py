@@ -4,6 +4,7 @@ staircase and thin-gap grids; ends at centres, on sides, at lattice points and a
 
 import math
 
+import numba
 import numpy as np
 import pytest
 
@@ -158,3 +159,9 @@ def test_lengths_do_not_depend_on_chunks_threads_or_room():
                               p.n_corners, s, t, np.zeros((0, max(p.n_corners, 1))), none, none, chunks, room,
                               np.zeros((50, 2), np.int64))
         assert np.array_equal(got[~bad], want[~bad])
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        assert np.array_equal(p.lengths(starts, goals), want)
+    finally:
+        numba.set_num_threads(threads)
