@@ -193,3 +193,48 @@ def test_chunks_follow_the_threads_and_memory():
     order, ptr = sweep_chunks(pts, 2, 100)
     assert sorted(order.tolist()) == [0, 1, 2, 3] and ptr.tolist() == [0, 1, 2, 3, 4]
     assert sweep_chunks(pts, 8, 1 << 30)[1].tolist() == [0, 4]
+
+
+# --- the other per-graph kernels: the same answers on one thread or many, in any chunks --------------
+def test_segment_batches_on_one_thread_and_many():
+    rng = np.random.default_rng(11)
+    g = jagged(60, 70, 2, speckle=0.05)
+    clear = k.clearance(g)
+    a = rng.uniform(-1, 71, (3000, 2))
+    b = np.where(rng.random((3000, 1)) < 0.5, a + rng.normal(0, 4, (3000, 2)), rng.uniform(0, 70, (3000, 2)))
+    b[::7] = np.round(b[::7])  # lattice points
+    one = k._segments_blocked_one(g, clear, a, b)
+    assert np.array_equal(one, k._segments_blocked_all(g, clear, a, b))
+    assert np.array_equal(one, k.segments_blocked(g, clear, a, b))
+    assert one[:300].tolist() == [k.segment_blocked_fast(g, clear, *p, *q) for p, q in zip(a[:300], b[:300])]
+
+
+def test_graph_paths_in_any_chunks_match_dijkstra():
+    from scipy import sparse
+    from scipy.sparse import csgraph
+
+    rng = np.random.default_rng(12)
+    n = 300
+    xy = rng.uniform(0, 50, (n, 2))
+    edges = np.array(sorted({tuple(sorted(e)) for e in rng.integers(0, n, (420, 2)) if e[0] != e[1]}))
+    w = np.linalg.norm(xy[edges[:, 0]] - xy[edges[:, 1]], axis=1)
+    rows = np.r_[edges[:, 0], edges[:, 1]]
+    cols = np.r_[edges[:, 1], edges[:, 0]]
+    order = np.argsort(rows, kind="stable")
+    indptr = np.searchsorted(rows[order], np.arange(n + 1)).astype(np.int64)
+    ids = np.r_[np.arange(len(edges)), np.arange(len(edges))][order].astype(np.int64)
+    adj = sparse.csr_matrix((np.r_[w, w], (rows, cols)), shape=(n, n))
+    comp = csgraph.connected_components(adj, directed=False)[1].astype(np.int64)
+    assert comp.max() > 0  # several components: some pairs have no path
+    blocked = rng.random(len(edges)) < 0.2
+    us, vs = rng.integers(0, n, 400), rng.integers(0, n, 400)
+    us[:5] = vs[:5]
+    args = (indptr, cols[order].astype(np.int64), np.r_[w, w][order], ids, xy, blocked, us, vs, comp)
+    base = k.graph_paths(*args, 1)
+    for chunks in (3, 400):
+        got = k.graph_paths(*args, chunks)
+        assert np.array_equal(got[0], base[0]) and np.array_equal(got[1], base[1])
+    want = csgraph.dijkstra(adj, directed=False, indices=us)[np.arange(len(us)), vs]
+    assert np.allclose(base[0], want, rtol=1e-12, atol=0) and np.array_equal(np.isinf(base[0]), np.isinf(want))
+    assert np.all(base[1][np.isinf(base[0])] == -1) and np.all(base[0][:5] == 0)
+    assert np.all(blocked[base[1][base[1] >= 0]])

@@ -198,9 +198,27 @@ def segment_blocked_fast(blocked, clear, ax, ay, bx, by):
         py = ay + t * dy
 
 
-@njit(cache=True, parallel=True)
+#: below this many segments one thread tests them: waking the others costs more (milliseconds on a busy machine)
+PARALLEL_SEGMENTS = 20000
+
+
 def segments_blocked(blocked, clear, a, b):
     """(M,) bool: segment_blocked for each row of the (M, 2) endpoint arrays a, b."""
+    if len(a) < PARALLEL_SEGMENTS:
+        return _segments_blocked_one(blocked, clear, a, b)
+    return _segments_blocked_all(blocked, clear, a, b)
+
+
+@njit(cache=True)
+def _segments_blocked_one(blocked, clear, a, b):
+    out = np.zeros(a.shape[0], dtype=np.bool_)
+    for i in range(a.shape[0]):
+        out[i] = segment_blocked_fast(blocked, clear, a[i, 0], a[i, 1], b[i, 0], b[i, 1])
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _segments_blocked_all(blocked, clear, a, b):
     m = a.shape[0]
     out = np.zeros(m, dtype=np.bool_)
     for i in prange(m):
@@ -469,6 +487,10 @@ def _sweep_cone(blocked, clear, st, stt, px, py, radius, r2, cone, buf):
         u0, u1, _, _ = _cone_square(cone, m if not horizontal else 0, m if horizontal else 0, px, py)
         if u0 > radius:
             break
+        # only rows whose cells come within the radius matter: a cell farther away hides none nearer
+        vmax = math.sqrt(max(0.0, (radius + 1e-3) ** 2 - u0 * u0))
+        n_lo = int(math.floor(pn - vmax)) - 1
+        n_hi = int(math.floor(pn + vmax)) + 1
         nnh = 0
         nng = 0
         last = -1  # the last row visited in this column
@@ -489,8 +511,8 @@ def _sweep_cone(blocked, clear, st, stt, px, py, radius, r2, cone, buf):
             # the rows whose cells meet the gap's directions within this column, and one more each side
             vlo = min(cur * u0, cur * u1)
             vhi = max(end * u0, end * u1)
-            lo_n = max(int(math.floor(pn + vlo)) - 1, last + 1, 0)
-            hi_n = min(int(math.floor(pn + vhi)) + 1, nlen - 1)
+            lo_n = max(int(math.floor(pn + vlo)) - 1, last + 1, n_lo, 0)
+            hi_n = min(int(math.floor(pn + vhi)) + 1, n_hi, nlen - 1)
             n = lo_n - 1
             while n < hi_n:
                 n += 1
@@ -701,56 +723,71 @@ def _heap_pop(hk, hv, size):
 
 
 @njit(cache=True, parallel=True)
-def graph_paths(indptr, indices, weights, edge_id, xy, edge_blocked, us, vs):
+def graph_paths(indptr, indices, weights, edge_id, xy, edge_blocked, us, vs, component, chunks):
     """Shortest path u -> v in a graph with Euclidean edge lengths, for each pair (A*, Euclidean
     heuristic). Returns the path lengths (inf when v is unreachable) and the id of the first
-    blocked edge met walking back from v (-1 when the path is free or missing)."""
+    blocked edge met walking back from v (-1 when the path is free or missing). `component`: each
+    vertex's connected component; a pair in two components has no path and is not searched.
+
+    Pairs i, i + chunks, ... share one chunk's scratch arrays, which each search leaves as it found
+    them; each result is written at its pair's index, so they do not depend on the chunks."""
     n = xy.shape[0]
     m = us.shape[0]
     lengths = np.full(m, np.inf)
     first_blocked = np.full(m, -1, dtype=np.int64)
     cap = indices.shape[0] + 1
-    for i in prange(m):
-        u = us[i]
-        v = vs[i]
-        if u == v:
-            lengths[i] = 0.0
-            continue
-        vx, vy = xy[v, 0], xy[v, 1]
+    for ch in prange(chunks):
         dist = np.full(n, np.inf)
         pred = np.full(n, -1, dtype=np.int64)
         pred_e = np.full(n, -1, dtype=np.int64)
         done = np.zeros(n, dtype=np.bool_)
+        touched = np.empty(n, dtype=np.int64)
         hk = np.empty(cap, dtype=np.float64)
         hv = np.empty(cap, dtype=np.int64)
-        dist[u] = 0.0
-        size = _heap_push(hk, hv, 0, math.sqrt((xy[u, 0] - vx) ** 2 + (xy[u, 1] - vy) ** 2), u)
-        while size > 0:
-            f, c, size = _heap_pop(hk, hv, size)
-            if done[c]:
+        for i in range(ch, m, chunks):
+            u = us[i]
+            v = vs[i]
+            if u == v:
+                lengths[i] = 0.0
                 continue
-            done[c] = True
-            if c == v:
-                break
-            dc = dist[c]
-            for e in range(indptr[c], indptr[c + 1]):
-                nb = indices[e]
-                if done[nb]:
+            if component[u] != component[v]:
+                continue
+            vx, vy = xy[v, 0], xy[v, 1]
+            dist[u] = 0.0
+            touched[0] = u
+            nt = 1
+            size = _heap_push(hk, hv, 0, math.sqrt((xy[u, 0] - vx) ** 2 + (xy[u, 1] - vy) ** 2), u)
+            while size > 0:
+                f, c, size = _heap_pop(hk, hv, size)
+                if done[c]:
                     continue
-                nd = dc + weights[e]
-                if nd < dist[nb]:
-                    dist[nb] = nd
-                    pred[nb] = c
-                    pred_e[nb] = edge_id[e]
-                    hgt = math.sqrt((xy[nb, 0] - vx) ** 2 + (xy[nb, 1] - vy) ** 2)
-                    size = _heap_push(hk, hv, size, nd + hgt, nb)
-        if not done[v]:
-            continue
-        lengths[i] = dist[v]
-        node = v
-        while node != u:
-            if edge_blocked[pred_e[node]]:
-                first_blocked[i] = pred_e[node]
-                break
-            node = pred[node]
+                done[c] = True
+                if c == v:
+                    break
+                dc = dist[c]
+                for e in range(indptr[c], indptr[c + 1]):
+                    nb = indices[e]
+                    if done[nb]:
+                        continue
+                    nd = dc + weights[e]
+                    if nd < dist[nb]:
+                        if dist[nb] == np.inf:
+                            touched[nt] = nb
+                            nt += 1
+                        dist[nb] = nd
+                        pred[nb] = c
+                        pred_e[nb] = edge_id[e]
+                        hgt = math.sqrt((xy[nb, 0] - vx) ** 2 + (xy[nb, 1] - vy) ** 2)
+                        size = _heap_push(hk, hv, size, nd + hgt, nb)
+            if done[v]:
+                lengths[i] = dist[v]
+                node = v
+                while node != u:
+                    if edge_blocked[pred_e[node]]:
+                        first_blocked[i] = pred_e[node]
+                        break
+                    node = pred[node]
+            for j in range(nt):
+                dist[touched[j]] = np.inf
+                done[touched[j]] = False
     return lengths, first_blocked

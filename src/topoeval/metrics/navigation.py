@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
+from scipy import sparse
+from scipy.sparse import csgraph
 from scipy.spatial import cKDTree
 
 from . import _kernels as k
@@ -113,9 +116,13 @@ def navigate(
     ids = np.r_[np.arange(len(edges)), np.arange(len(edges))].astype(np.int64)
     order = np.argsort(rows, kind="stable")
     indptr = np.searchsorted(rows[order], np.arange(nv + 1)).astype(np.int64)
+    # pairs in two components fail without a search (on a fragmented graph, a search of all of u's)
+    component = csgraph.connected_components(
+        sparse.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(nv, nv)), directed=False)[1]
     glen, bedge = k.graph_paths(indptr, cols[order], np.r_[lengths, lengths][order], ids[order],
                                 np.ascontiguousarray(xy), np.ascontiguousarray(edge_blocked, dtype=np.bool_),
-                                su.astype(np.int64), gv.astype(np.int64))
+                                su.astype(np.int64), gv.astype(np.int64), component.astype(np.int64),
+                                max(1, min(n, 4 * numba.get_num_threads())))
     gt = pairs.gt_lengths
     reason[~np.isfinite(glen)] = "no_path"
     reason[bedge >= 0] = "path_blocked"
