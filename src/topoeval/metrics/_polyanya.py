@@ -11,6 +11,7 @@ plus the shortest way from the root through the interval to the goal (the goal m
 interval's line when it lies on the root's side). The first goal node taken off the heap is the
 shortest path. A node whose root was reached by a shorter way is dropped (root-level pruning),
 and so is a node that would enter a dead end (a rectangle with one neighbour) without the goal.
+A node that is the only one its parent made is expanded at once, without the heap.
 
 Paths run along rectangle sides too: a side seen edge-on from the root holds no interval, so a
 corner on it where the path can turn into the rectangle across the side starts a node that sees the
@@ -220,8 +221,13 @@ def _search(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, sx, sy, t
         nf[nn, 0], nf[nn, 1], nf[nn, 2] = sx, sy, 0.0
         ni[nn, 0], ni[nn, 1], ni[nn, 2], ni[nn, 3] = -1, -1, spolys[i], -1
         size = _heap_push(hk, hv, size, h0, nn)
-    while size > 0:
-        f, cur, size = _heap_pop(hk, hv, size)
+    chain = -1  # a node to expand next without the heap: the only one its parent made
+    while size > 0 or chain >= 0:
+        if chain >= 0:
+            cur = chain
+            chain = -1
+        else:
+            f, cur, size = _heap_pop(hk, hv, size)
         free[nfree] = cur  # its slot is free once it is expanded (nothing refers to it)
         nfree += 1
         P = ni[cur, 2]
@@ -280,6 +286,9 @@ def _search(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, sx, sy, t
             last = m - 1 if a_id >= 0 or sa <= 0 else min(m - 1, sa + 1)  # 0: out through vertex k
             if first > last:
                 first, last = 1, m - 1
+        held = -1  # the first node made here, held back: pushed once another is made
+        held_f = 0.0
+        made = 0
         for step in range(first, last + 1):
             j = p0 + (kk + step) % m
             q = nbr[j]
@@ -325,7 +334,13 @@ def _search(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, sx, sy, t
                     nf[nn, 0], nf[nn, 1], nf[nn, 2] = ux, uy, gu
                     ni[nn, 0], ni[nn, 1], ni[nn, 2], ni[nn, 3] = u, ukey, q, -1
                     hh = 0.0 if flood else max(_dist(ux, uy, tx, ty), _landmark_bound(lm, lt, ls, u))
-                    size = _heap_push(hk, hv, size, gu + hh, nn)
+                    made += 1
+                    if made == 1:
+                        held, held_f = nn, gu + hh
+                    else:
+                        if made == 2:
+                            size = _heap_push(hk, hv, size, held_f, held)
+                        size = _heap_push(hk, hv, size, gu + hh, nn)
                     continue
                 lo, hi = 0.0, 1.0
                 lo_by, hi_by = 0, 0  # which bounds each end: 0 the edge's vertex, 1 ray a, 2 ray b
@@ -398,7 +413,17 @@ def _search(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, sx, sy, t
                 else:
                     hh = max(_h(ox, oy, nax, nay, nbx, nby, ndax, nday, ndbx, ndby, px, py, qx, qy, tx, ty),
                              _landmark_bound(lm, lt, ls, oid))
-                size = _heap_push(hk, hv, size, og + hh, nn)
+                made += 1
+                if made == 1:
+                    held, held_f = nn, og + hh
+                else:
+                    if made == 2:
+                        size = _heap_push(hk, hv, size, held_f, held)
+                    size = _heap_push(hk, hv, size, og + hh, nn)
+        if made == 1:
+            # the only way on: expanded at once, without the heap (exactness does not need the order:
+            # every open node is on the heap when one is taken off, and the bounds are lower bounds)
+            chain = held
     stats[0] += n
     stats[1] += pops
     return np.inf
