@@ -442,6 +442,7 @@ def landmark_floods(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, n
     reached = np.full((k, pts.shape[0]), np.inf)
     none = np.zeros((0, 1))
     none1 = np.zeros(0)
+    flood = k >= 0  # a run-time value, not a literal: one compiled `_search` serves both callers
     for i in prange(k):
         best = np.empty(max(n_corners, 1))
         bkey = np.empty(max(n_corners, 1), np.int64)
@@ -454,7 +455,7 @@ def landmark_floods(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, n
             nf, ni, hk, hv, free = _scratch(cap)
             reached[i, :] = np.inf
             d = _search(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, sources[i, 0], sources[i, 1], 0.0, 0.0, none,
-                        none1, none1, True, pt_ptr, pt_idx, pts, reached[i], nf, ni, hk, hv, free, best, bkey,
+                        none1, none1, flood, pt_ptr, pt_idx, pts, reached[i], nf, ni, hk, hv, free, best, bkey,
                         stamp, tag, stats)
             if d >= 0.0:
                 break
@@ -476,6 +477,8 @@ def pair_lengths(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, n_co
     no_pts = np.zeros((0, 2))
     no_ptr = np.zeros(ptr.shape[0], np.int64)
     no_idx = np.zeros(0, np.int64)
+    no_reach = np.zeros(0)
+    flood = m < 0
     for c in prange(chunks):
         best = np.empty(max(n_corners, 1))
         bkey = np.empty(max(n_corners, 1), np.int64)
@@ -487,7 +490,7 @@ def pair_lengths(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, n_co
             while True:
                 tag += 1
                 d = _search(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, starts[i, 0], starts[i, 1], goals[i, 0],
-                            goals[i, 1], lm, lt[i], ls[i], False, no_ptr, no_idx, no_pts, no_idx.astype(np.float64),
+                            goals[i, 1], lm, lt[i], ls[i], flood, no_ptr, no_idx, no_pts, no_reach,
                             nf, ni, hk, hv, free, best, bkey, stamp, tag, counts[i])
                 if d >= 0.0:
                     break
@@ -531,7 +534,7 @@ class Polyanya:
         corners, _ = convex_corners(self.blocked)
         self.n_corners = len(corners)
         self.corners = corners
-        self.lattice = np.full((blocked.shape[0] + 1, blocked.shape[1] + 1), -1, np.int64)
+        self.lattice = np.full((blocked.shape[0] + 1, blocked.shape[1] + 1), -1, np.int32)
         self.lattice[corners[:, 1].astype(np.int64), corners[:, 0].astype(np.int64)] = np.arange(len(corners))
         self.counts = np.zeros((0, 2), np.int64)
 
