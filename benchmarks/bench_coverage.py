@@ -1,9 +1,10 @@
 """Time coverage, and every other per-graph stage of the evaluation, on big real and SLAM-like maps.
 
-Coverage is timed both ways in the same process, alternating, on the same viewpoints: the
-visibility sweep that `coverage_mask` uses (`_kernels.coverage_sweep`) and the per-cell form it
-replaced (`_kernels.coverage_blocks`: each 16 x 16 tile tests its candidate viewpoints, nearest
-first, with a segment test per cell). The two masks must be the same, cell for cell.
+Coverage is timed both ways in the same process, alternating, on the same viewpoints: as
+`coverage_mask` computes it (on these maps with the visibility sweep, `_kernels.coverage_sweep`;
+the line says which it chose) and with the per-cell form the sweep replaced here
+(`_kernels.coverage_blocks`: each 16 x 16 tile tests its candidate viewpoints, nearest first,
+with a segment test per cell). The two masks must be the same, cell for cell.
 
 Then the whole evaluation with a prebuilt ground truth (`build_ground_truth`, timed apart), stage
 by stage: CPU (time.process_time, all threads) beside wall time.
@@ -30,7 +31,7 @@ from topoeval.metrics import (build_ground_truth, connectivity_family, consisten
                               evaluate, navigation_family, safety_family)
 from topoeval import metrics
 from topoeval.metrics import _kernels as k
-from topoeval.metrics.connectivity import coverage_mask
+from topoeval.metrics.connectivity import coverage_mask, sweep_chunks, sweep_is_cheaper
 
 
 def timed(f, *args, **kwargs):
@@ -67,6 +68,9 @@ def run(name, m, n_vertices, n_edges, repeats, coverage_only):
     new = coverage_mask(world, main, region, cfg.coverage_radius)  # compile / load outside the timing
     old = tiled_coverage(world, main, region, cfg.coverage_radius)
     same = np.array_equal(new, old)
+    pts = world.to_cells(main)
+    chosen = "sweep" if sweep_is_cheaper(world, np.ascontiguousarray(region), pts,
+                                         cfg.coverage_radius / m.resolution, sweep_chunks(pts, 1, region.size)[0]) else "tiles"
     runs = {"sweep": [], "tiles": []}
     for _ in range(repeats):  # alternating
         _, w, c = timed(coverage_mask, world, main, region, cfg.coverage_radius)
@@ -74,7 +78,7 @@ def run(name, m, n_vertices, n_edges, repeats, coverage_only):
         _, w, c = timed(tiled_coverage, world, main, region, cfg.coverage_radius)
         runs["tiles"].append((w, c))
     print(f"  coverage of {int(region.sum()):,} cells from {len(main):,} viewpoints, best of {repeats}: "
-          f"per-cell tiles {best(runs['tiles'])}, sweep {best(runs['sweep'])}; "
+          f"per-cell tiles {best(runs['tiles'])}, coverage_mask ({chosen}) {best(runs['sweep'])}; "
           f"{'the same mask' if same else 'MASKS DIFFER'} ({int(new.sum()):,} cells covered)")
     if coverage_only:
         return

@@ -32,7 +32,7 @@ def sweep(blocked, region, pts, radius, chunks=1, order=None):
     order = np.arange(len(pts), dtype=np.int64) if order is None else np.asarray(order, np.int64)
     ptr = np.linspace(0, len(pts), chunks + 1).round().astype(np.int64)
     return k.coverage_sweep(np.ascontiguousarray(blocked, np.uint8), k.clearance(blocked),
-                            np.ascontiguousarray(region), pts, float(radius), order, ptr)
+                            np.ascontiguousarray(region), pts, float(radius), order, ptr)[0]
 
 
 def tiled(blocked, region, pts, radius):
@@ -238,3 +238,23 @@ def test_graph_paths_in_any_chunks_match_dijkstra():
     assert np.allclose(base[0], want, rtol=1e-12, atol=0) and np.array_equal(np.isinf(base[0]), np.isinf(want))
     assert np.all(base[1][np.isinf(base[0])] == -1) and np.all(base[0][:5] == 0)
     assert np.all(blocked[base[1][base[1] >= 0]])
+
+
+def test_coverage_mask_picks_the_cheaper_kernel_and_both_agree(monkeypatch):
+    from topoeval.metrics import connectivity
+
+    rng = np.random.default_rng(8)
+    open_map = (rng.random((120, 120)) < 0.002).astype(np.uint8)
+    walls = jagged(120, 120, 3, speckle=0.05)
+    for grid, sweeps in ((open_map, False), (walls, True)):
+        world = GridWorld(OccupancyMap(grid, 0.05))
+        region = world.raw_regions[0] > 0
+        xy = world.map.cell_centers(*np.argwhere(grid == 0)[rng.choice(int((grid == 0).sum()), 300)].T)
+        order, _ = sweep_chunks(world.to_cells(xy), 1, grid.size)
+        radius = 3.0 / 0.05
+        assert connectivity.sweep_is_cheaper(world, region, world.to_cells(xy), radius, order) == sweeps
+        masks = []
+        for factor in (0.0, math.inf):  # per-cell tests, then sweeps
+            monkeypatch.setattr(connectivity, "SWEEP_FACTOR", factor)
+            masks.append(coverage_mask(world, xy, region, 3.0))
+        assert np.array_equal(masks[0], masks[1]) and masks[0].any()

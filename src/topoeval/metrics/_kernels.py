@@ -410,8 +410,21 @@ def _merge(alo, ahi, na, blo, bhi, nb, olo, ohi, closed):
     return n
 
 
+_TILE = 5  # cells to be seen are counted per 32 x 32 tile
+
+
+@njit(cache=True)
+def _todo_in(todo, c0, c1, r0, r1):
+    """Does any tile meeting columns c0..c1 and rows r0..r1 hold a cell still to be seen?"""
+    for tr in range(r0 >> _TILE, (r1 >> _TILE) + 1):
+        for tc in range(c0 >> _TILE, (c1 >> _TILE) + 1):
+            if todo[tr, tc] > 0:
+                return True
+    return False
+
+
 @njit(cache=True, inline="always")
-def _see(blocked, clear, st, stt, px, py, r, c, r2):
+def _see(blocked, clear, st, stt, todo, px, py, r, c, r2):
     """The plain rule for one cell not yet seen: within the radius and a free segment to its centre."""
     if st[r, c] == 2:
         cx = c + 0.5
@@ -419,6 +432,7 @@ def _see(blocked, clear, st, stt, px, py, r, c, r2):
         if (cx - px) ** 2 + (cy - py) ** 2 <= r2 and not segment_blocked_fast(blocked, clear, px, py, cx, cy):
             st[r, c] = 0
             stt[c, r] = 0
+            todo[r >> _TILE, c >> _TILE] -= 1
 
 
 @njit(cache=True, inline="always")
@@ -436,7 +450,7 @@ def _sort_intervals(lo, hi, n):
 
 
 @njit(cache=True)
-def _sweep_cone(blocked, clear, st, stt, px, py, radius, r2, cone, buf):
+def _sweep_cone(blocked, clear, st, stt, todo, px, py, radius, r2, cone, buf):
     """Mark the cells of one cone (|v| <= u, outside p's 3x3 cells) that p sees. Columns are
     swept outward, keeping the open slope intervals (v / u) certainly hidden (hlo, hhi) and the
     closed ones that pass within _DELTA of a blocked cell (glo, ghi); a column visits only the rows
@@ -451,7 +465,7 @@ def _sweep_cone(blocked, clear, st, stt, px, py, radius, r2, cone, buf):
     mlen = w if horizontal else h
     nlen = h if horizontal else w
     pn = py if horizontal else px
-    hlo, hhi, glo, ghi, tlo, thi, nhlo, nhhi, nglo, nghi = buf
+    hlo, hhi, glo, ghi, tlo, thi, nhlo, nhhi, nglo, nghi, tally = buf
     lines = stt if horizontal else st  # line m holds the cells of column (or row) m, contiguous
     words = lines.view(np.uint64)  # eight cells at a time: most are seen already
     # the cells beside p, behind and in its column, before any column ahead
@@ -479,11 +493,23 @@ def _sweep_cone(blocked, clear, st, stt, px, py, radius, r2, cone, buf):
     _sort_intervals(nhlo, nhhi, nnh)
     nh = _merge(hlo, hhi, 0, nhlo, nhhi, nnh, hlo, hhi, False)  # into empty lists: in place
     ng = _merge(glo, ghi, 0, nglo, nghi, nng, glo, ghi, True)
+    # the rest of the cone lies in this box: once its tiles hold no cell to be seen, stop
+    reach = int(min(math.ceil(radius), float(max(h, w)))) + 2
+    m_end = min(max(m0 + sgn * reach, 0), mlen - 1)
+    n_first = max(n0 - reach, 0)
+    n_last = min(n0 + reach, nlen - 1)
+    check = m0 + sgn
     m = m0
     while True:
         m += sgn
         if m < 0 or m >= mlen:
             break
+        if m == check:
+            a, b = min(m, m_end), max(m, m_end)
+            if not (_todo_in(todo, a, b, n_first, n_last) if horizontal else _todo_in(todo, n_first, n_last, a, b)):
+                break
+            # tiles in the box / 8 columns (at least 8) till the next look
+            check = m + sgn * max(8, ((b - a) >> _TILE) * ((n_last - n_first) >> _TILE) // 8)
         u0, u1, _, _ = _cone_square(cone, m if not horizontal else 0, m if horizontal else 0, px, py)
         if u0 > radius:
             break
@@ -513,6 +539,7 @@ def _sweep_cone(blocked, clear, st, stt, px, py, radius, r2, cone, buf):
             vhi = max(end * u0, end * u1)
             lo_n = max(int(math.floor(pn + vlo)) - 1, last + 1, n_lo, 0)
             hi_n = min(int(math.floor(pn + vhi)) + 1, n_hi, nlen - 1)
+            tally[0] += max(0, hi_n - lo_n + 1)
             n = lo_n - 1
             while n < hi_n:
                 n += 1
@@ -571,6 +598,7 @@ def _sweep_cone(blocked, clear, st, stt, px, py, radius, r2, cone, buf):
                         not segment_blocked_fast(blocked, clear, px, py, cx, cy):  # certainly seen, or seen
                     st[r, c] = 0
                     stt[c, r] = 0
+                    todo[r >> _TILE, c >> _TILE] -= 1
             last = max(last, hi_n)
             if k >= nh or end >= _SPAN:
                 break
@@ -598,7 +626,7 @@ def _sweep_cone(blocked, clear, st, stt, px, py, radius, r2, cone, buf):
             ghi = _grown(ghi, ng, size)
             tlo = np.empty(size)
             thi = np.empty(size)
-    return hlo, hhi, glo, ghi, tlo, thi, nhlo, nhhi, nglo, nghi
+    return hlo, hhi, glo, ghi, tlo, thi, nhlo, nhhi, nglo, nghi, tally
 
 
 @njit(cache=True)
@@ -609,11 +637,17 @@ def _grown(a, n, size):
 
 
 @njit(cache=True)
-def _sweep_view(blocked, clear, st, stt, px, py, radius, r2, buf):
+def _sweep_view(blocked, clear, st, stt, todo, px, py, radius, r2, buf):
     """Clear in st (and stt, its transpose) the cells still to be seen that (px, py) sees within the radius."""
     h, w = blocked.shape
     if not _near_grid(blocked, px, py) or _point_blocked(blocked, _snap(px), _snap(py)):
         return buf  # every segment from here is blocked
+    rlo = int(max(0.0, math.floor(py - radius) - 1.0))
+    rhi = int(min(h - 1.0, math.floor(py + radius) + 1.0))
+    clo = int(max(0.0, math.floor(px - radius) - 1.0))
+    chi = int(min(w - 1.0, math.floor(px + radius) + 1.0))
+    if rlo > rhi or clo > chi or not _todo_in(todo, clo, chi, rlo, rhi):
+        return buf  # nothing left to see within the radius
     d = 2.0 * _DELTA
     near = not (d <= px <= w - d and d <= py <= h - d)
     if not near:
@@ -621,59 +655,54 @@ def _sweep_view(blocked, clear, st, stt, px, py, radius, r2, buf):
             for c in range(int(math.floor(px - d)), int(math.floor(px + d)) + 1):
                 near = near or _cell_blocked(blocked, r, c)
     if near:  # within 2 _DELTA of a blocked cell or the grid's edge: the plain rule everywhere
-        rlo = int(max(0.0, math.floor(py - radius) - 1.0))
-        rhi = int(min(h - 1.0, math.floor(py + radius) + 1.0))
-        clo = int(max(0.0, math.floor(px - radius) - 1.0))
-        chi = int(min(w - 1.0, math.floor(px + radius) + 1.0))
         for r in range(rlo, rhi + 1):
             for c in range(clo, chi + 1):
-                _see(blocked, clear, st, stt, px, py, r, c, r2)
+                _see(blocked, clear, st, stt, todo, px, py, r, c, r2)
         return buf
     r0 = int(math.floor(py))
     c0 = int(math.floor(px))
     for r in range(max(0, r0 - 1), min(h, r0 + 2)):
         for c in range(max(0, c0 - 1), min(w, c0 + 2)):
-            _see(blocked, clear, st, stt, px, py, r, c, r2)
+            _see(blocked, clear, st, stt, todo, px, py, r, c, r2)
     for cone in range(4):
-        buf = _sweep_cone(blocked, clear, st, stt, px, py, radius, r2, cone, buf)
+        buf = _sweep_cone(blocked, clear, st, stt, todo, px, py, radius, r2, cone, buf)
     return buf
 
 
-@njit(cache=True, parallel=True)
 def coverage_sweep(blocked, clear, region, points, radius, order, chunk_ptr):
     """Cells of `region` whose centre some point sees (free segment) within `radius` (cells):
-    the same cells as `coverage_blocks`, found by a visibility sweep from each point.
+    the same cells as `coverage_blocks`, found by a visibility sweep from each point; and the
+    number of cells the sweeps looked at (what they cost).
 
     Points order[chunk_ptr[i]:chunk_ptr[i + 1]] are swept in chunk i, which keeps each cell's state
     (0 nothing to do, 1 blocked, 2 still to be seen) in the grid's layout and transposed (a cell
     seen is not looked at again); the chunks' seen cells are joined at the end, so the result does
-    not depend on the chunks.
+    not depend on the chunks. One chunk runs on this thread alone.
     """
     h, w = region.shape
-    nch = chunk_ptr.shape[0] - 1
-    hp = (h + 7) // 8 * 8  # lines padded to whole words
-    wp = (w + 7) // 8 * 8
-    base = np.zeros((h, wp), dtype=np.uint8)
-    for r in prange(h):
+    nch = len(chunk_ptr) - 1
+    base = _sweep_base(blocked, region)
+    states = np.empty((max(nch, 1), h, base.shape[1]), dtype=np.uint8)
+    visited = np.zeros(max(nch, 1))
+    (_sweep_all if nch > 1 else _sweep_one)(blocked, clear, base, points, radius, order, chunk_ptr, states, visited)
+    return _sweep_join(base, states, nch, w), float(visited.sum())
+
+
+@njit(cache=True)
+def _sweep_base(blocked, region):
+    h, w = region.shape
+    base = np.zeros((h, (w + 7) // 8 * 8), dtype=np.uint8)  # lines padded to whole words
+    for r in range(h):
         for c in range(w):
             base[r, c] = 1 if blocked[r, c] else (2 if region[r, c] else 0)
-    states = np.empty((max(nch, 1), h, wp), dtype=np.uint8)
-    r2 = radius * radius
-    size = 2 * max(h, w) + 32
-    for ch in prange(nch):
-        st = states[ch]
-        st[:, :] = base
-        stt = np.zeros((w, hp), dtype=np.uint8)
-        for r in range(h):
-            for c in range(w):
-                stt[c, r] = base[r, c]
-        buf = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size),
-               np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size))
-        for j in range(chunk_ptr[ch], chunk_ptr[ch + 1]):
-            p = order[j]
-            buf = _sweep_view(blocked, clear, st, stt, points[p, 0], points[p, 1], radius, r2, buf)
+    return base
+
+
+@njit(cache=True)
+def _sweep_join(base, states, nch, w):
+    h = base.shape[0]
     out = np.zeros((h, w), dtype=np.bool_)
-    for r in prange(h):
+    for r in range(h):
         for c in range(w):
             if base[r, c] == 2:
                 for ch in range(nch):
@@ -681,6 +710,43 @@ def coverage_sweep(blocked, clear, region, points, radius, order, chunk_ptr):
                         out[r, c] = True
                         break
     return out
+
+
+@njit(cache=True, inline="always")
+def _sweep_chunk(blocked, clear, base, points, radius, order, lo, hi, st, w):
+    h = base.shape[0]
+    st[:, :] = base
+    stt = np.zeros((w, (h + 7) // 8 * 8), dtype=np.uint8)
+    todo = np.zeros(((h >> _TILE) + 1, (w >> _TILE) + 1), dtype=np.int64)
+    for r in range(h):
+        for c in range(w):
+            stt[c, r] = base[r, c]
+            if base[r, c] == 2:
+                todo[r >> _TILE, c >> _TILE] += 1
+    size = 2 * max(h, w) + 32
+    buf = (np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size),
+           np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.empty(size), np.zeros(1))
+    r2 = radius * radius
+    for j in range(lo, hi):
+        p = order[j]
+        buf = _sweep_view(blocked, clear, st, stt, todo, points[p, 0], points[p, 1], radius, r2, buf)
+    return buf[10][0]
+
+
+@njit(cache=True)
+def _sweep_one(blocked, clear, base, points, radius, order, chunk_ptr, states, visited):
+    w = blocked.shape[1]
+    for ch in range(len(chunk_ptr) - 1):
+        visited[ch] = _sweep_chunk(blocked, clear, base, points, radius, order, chunk_ptr[ch], chunk_ptr[ch + 1],
+                                   states[ch], w)
+
+
+@njit(cache=True, parallel=True)
+def _sweep_all(blocked, clear, base, points, radius, order, chunk_ptr, states, visited):
+    w = blocked.shape[1]
+    for ch in prange(len(chunk_ptr) - 1):
+        visited[ch] = _sweep_chunk(blocked, clear, base, points, radius, order, chunk_ptr[ch], chunk_ptr[ch + 1],
+                                   states[ch], w)
 
 
 # --- graph paths -------------------------------------------------------------------------------

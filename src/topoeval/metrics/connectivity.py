@@ -57,23 +57,55 @@ def trajectory_regions(world: GridWorld, gt_positions: np.ndarray | None) -> np.
     return np.array([int(np.argmax(sizes)) + 1], np.int32)
 
 
+#: viewpoints swept first to measure what a sweep costs here
+SAMPLE = 32
+#: a sweep is chosen while the cells all sweeps would look at are at most this many times the region's
+#: cells times the distance to the nearest viewpoint (what the per-cell tests walk): about where the two
+#: kernels took as long on real, SLAM-like, office and open maps (docs/metrics.md, "Connectivity")
+SWEEP_FACTOR = 4.0
+
+
 def coverage_mask(world: GridWorld, viewpoints: np.ndarray, region_mask: np.ndarray, radius_m: float) -> np.ndarray:
-    """(H, W) bool: cells of `region_mask` whose centre is visible from a viewpoint within the radius."""
+    """(H, W) bool: cells of `region_mask` whose centre is visible from a viewpoint within the radius.
+
+    Two kernels give the same cells: a visibility sweep from each viewpoint (`_kernels.coverage_sweep`),
+    whose cost grows with the cells each viewpoint sees, and per-cell tests of the nearest viewpoints
+    (`_kernels.coverage_blocks`), whose cost grows with the segments walked. A sweep of a few
+    viewpoints measures the first; the cheaper one runs.
+    """
     if len(viewpoints) == 0 or not region_mask.any():
         return np.zeros(region_mask.shape, bool)
     pts = world.to_cells(viewpoints)
     h, w = region_mask.shape
     # no cell is farther than the grid's diagonal from a viewpoint that can see it
     radius = min(radius_m / world.map.resolution, math.hypot(h, w) + 2.0)
+    region = np.ascontiguousarray(region_mask)
     order, chunks = sweep_chunks(pts, numba.get_num_threads(), h * w)
-    return k.coverage_sweep(world.raw_blocked, world.raw_clear, np.ascontiguousarray(region_mask), pts, radius,
-                            order, chunks)
+    if sweep_is_cheaper(world, region, pts, radius, order):
+        return k.coverage_sweep(world.raw_blocked, world.raw_clear, region, pts, radius, order, chunks)[0]
+    block = 16
+    # every viewpoint within the radius of some cell of a tile, nearest to the tile's centre first
+    ptr, idx = k.tile_candidates(pts, h, w, block, radius + block * 0.7072)
+    return k.coverage_blocks(world.raw_blocked, world.raw_clear, region, pts, radius, block, ptr, idx)
+
+
+def sweep_is_cheaper(world: GridWorld, region: np.ndarray, pts: np.ndarray, radius: float, order: np.ndarray) -> bool:
+    """Would sweeping from every viewpoint cost less than testing cells? Open maps with many
+    viewpoints favour the tests (each sweep sees a whole disc), cluttered ones the sweeps."""
+    if len(pts) <= SAMPLE:
+        return True
+    pick = np.ascontiguousarray(order[np.linspace(0, len(pts) - 1, SAMPLE).round().astype(np.int64)])
+    _, seen = k.coverage_sweep(world.raw_blocked, world.raw_clear, region, pts, radius, pick,
+                               np.array([0, SAMPLE], np.int64))
+    cells = float(region.sum())
+    nearest = 0.5 * math.sqrt(cells / len(pts))
+    return seen / SAMPLE * len(pts) <= SWEEP_FACTOR * cells * max(nearest, 1.0)
 
 
 def sweep_chunks(pts: np.ndarray, threads: int, cells: int) -> tuple[np.ndarray, np.ndarray]:
     """The viewpoints in tile order (neighbours see the same cells), cut into chunks of about equal
-    size: two per thread, fewer when their masks would take more than 256 MB."""
+    size: two per thread, fewer when their states (2 bytes a cell each) would take more than 256 MB."""
     tile = np.nan_to_num(np.floor(pts / 32.0), nan=0.0, posinf=1e6, neginf=-1e6).clip(-1e6, 1e6)
     order = np.lexsort((tile[:, 0], tile[:, 1])).astype(np.int64)
-    n = max(1, min(2 * threads, len(pts), (256 << 20) // max(cells, 1)))
+    n = max(1, min(2 * threads, len(pts), (128 << 20) // max(cells, 1)))
     return order, np.linspace(0, len(pts), n + 1).round().astype(np.int64)
