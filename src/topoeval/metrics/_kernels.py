@@ -712,7 +712,7 @@ def _sweep_join(base, states, nch, w):
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _sweep_chunk(blocked, clear, base, points, radius, order, lo, hi, st, w):
     h = base.shape[0]
     st[:, :] = base
