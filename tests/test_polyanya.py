@@ -41,6 +41,26 @@ def test_mesh_covers_the_free_cells_and_shares_whole_edges(method, seed):
         assert (m.vx[e], m.vy[e], m.vx[nxt[e]], m.vy[nxt[e]]) == (m.vx[nxt[f]], m.vy[nxt[f]], m.vx[f], m.vy[f])
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_what_hangs_by_one_edge_is_numbered_as_subtrees(seed):
+    g = tvo.grid(np.random.default_rng(seed), 14, 16, ["jagged", "gaps", "speckle"][seed])
+    m = RectMesh(g)
+    parent, tin, tout = m.tree.T
+    neighbours = [set(m.nbr[m.ptr[p]:m.ptr[p + 1]]) - {-1} for p in range(m.n_polygons)]
+    for q in range(m.n_polygons):
+        below = {p for p in range(m.n_polygons) if tin[q] <= tin[p] <= tout[q]}
+        chain = set()  # q and every rectangle whose parents lead to q
+        for p in range(m.n_polygons):
+            a = p
+            while a >= 0 and a != q:
+                a = parent[a]
+            if a == q:
+                chain.add(p)
+        assert below == chain
+        if parent[q] >= 0:  # only the edge to the parent leaves what hangs from q
+            assert {int(r) for p in below for r in neighbours[p]} - below == {parent[q]}
+
+
 def test_cells_touching_only_at_a_pinch_share_no_edge():
     g = np.array([[0, 1], [1, 0]], np.uint8)
     m = RectMesh(g)
@@ -155,7 +175,7 @@ def test_lengths_do_not_depend_on_chunks_threads_or_room():
     s[bad] = t[bad] = -1.0
     none = np.zeros((50, 0))
     for chunks, room in ((1, 16), (50, 16), (3, 1 << 12)):
-        got = pa.pair_lengths(m.ptr, m.vx, m.vy, m.nbr, m.twin, m.degree, m.rects, m.vs, p.lattice, m.label,
+        got = pa.pair_lengths(m.ptr, m.vx, m.vy, m.nbr, m.twin, m.degree, m.tree, m.rects, m.vs, p.lattice, m.label,
                               p.n_corners, s, t, np.zeros((0, max(p.n_corners, 1))), none, none, chunks, room,
                               np.zeros((50, 2), np.int64))
         assert np.array_equal(got[~bad], want[~bad])

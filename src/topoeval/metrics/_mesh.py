@@ -160,6 +160,81 @@ def _twins(ptr, nbr):
     return twin
 
 
+@njit(cache=True)
+def _pendant_forest(ptr, nbr):
+    """(P, 3): each rectangle's parent, and its first and last number in a depth-first walk.
+
+    Peeling rectangles with one neighbour left, again and again, leaves the parts of the mesh that
+    hang by a single edge: a peeled rectangle's parent is its neighbour at the time (-1 for the
+    rest, and for the last of a mesh that is all a tree). A rectangle's subtree is everything that
+    hangs from it, numbered from its first number to its last."""
+    m = ptr.shape[0] - 1
+    deg = np.zeros(m, np.int64)
+    for p in range(m):
+        for e in range(ptr[p], ptr[p + 1]):
+            if nbr[e] >= 0:
+                deg[p] += 1
+    alive = np.ones(m, np.bool_)
+    out = np.full((m, 3), -1, np.int64)
+    stack = np.empty(m + 1, np.int64)
+    top = 0
+    for p in range(m):
+        if deg[p] <= 1:
+            stack[top] = p
+            top += 1
+    while top > 0:
+        top -= 1
+        p = stack[top]
+        if not alive[p] or deg[p] > 1:
+            continue
+        alive[p] = False
+        for e in range(ptr[p], ptr[p + 1]):
+            q = nbr[e]
+            if q >= 0 and alive[q]:
+                out[p, 0] = q
+                deg[q] -= 1
+                if deg[q] == 1:
+                    stack[top] = q
+                    top += 1
+                break
+    # children lists, then a depth-first numbering from each rectangle without a parent
+    count = np.zeros(m + 1, np.int64)
+    for p in range(m):
+        if out[p, 0] >= 0:
+            count[out[p, 0] + 1] += 1
+    for p in range(m):
+        count[p + 1] += count[p]
+    kids = np.empty(max(count[m], 1), np.int64)
+    fill = count[:m].copy()
+    for p in range(m):
+        if out[p, 0] >= 0:
+            kids[fill[out[p, 0]]] = p
+            fill[out[p, 0]] += 1
+    nxt = np.zeros(m, np.int64)  # the next child to visit
+    clock = 0
+    for r in range(m):
+        if out[r, 0] >= 0:
+            continue
+        top = 0
+        stack[0] = r
+        top = 1
+        out[r, 1] = clock
+        clock += 1
+        while top > 0:
+            p = stack[top - 1]
+            if nxt[p] < count[p + 1] - count[p]:
+                c = kids[count[p] + nxt[p]]
+                nxt[p] += 1
+                out[c, 1] = clock
+                clock += 1
+                stack[top] = c
+                top += 1
+            else:
+                out[p, 2] = clock - 1
+                top -= 1
+    return out
+
+
 class RectMesh:
     """label (H, W) int32: each free cell's rectangle (-1 blocked); rects (P, 4) x0, y0, x1, y1;
     ptr (P + 1) into vx, vy (float64 vertices, CCW) and nbr (the rectangle beyond the edge from
@@ -196,6 +271,7 @@ class RectMesh:
         side[(self.vx == r[:, 0]) & (self.vy == r[:, 1])] = 0
         self.vs = np.select([side == 0, side == 1, side == 2], [self.vx - r[:, 0], w + self.vy - r[:, 1],
                             w + h + r[:, 2] - self.vx], 2 * w + h + r[:, 3] - self.vy)
+        self.tree = _pendant_forest(self.ptr, self.nbr) if m else np.zeros((0, 3), np.int64)
         self.degree = np.add.reduceat((self.nbr >= 0).astype(np.int64), self.ptr[:-1]) if m else np.zeros(0, np.int64)
 
     @property

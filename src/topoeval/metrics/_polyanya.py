@@ -10,7 +10,9 @@ it (out of the root's sight) give nodes rooted at that corner. f is g (the lengt
 plus the shortest way from the root through the interval to the goal (the goal mirrored across the
 interval's line when it lies on the root's side). The first goal node taken off the heap is the
 shortest path. A node whose root was reached by a shorter way is dropped (root-level pruning),
-and so is a node that would enter a dead end (a rectangle with one neighbour) without the goal.
+and so is a node that would enter what hangs from the mesh by that one edge (`_mesh._pendant_forest`:
+dead ends, pockets along a jagged wall) without the goal there: a shortest path never goes in and
+out across the same edge.
 A node that is the only one its parent made is expanded at once, without the heap.
 
 Paths run along rectangle sides too: a side seen edge-on from the root holds no interval, so a
@@ -83,6 +85,16 @@ def _corner_id(lattice, x, y):
 def _is_goal(gpolys, p):
     for i in range(gpolys.shape[0]):
         if gpolys[i] == p:
+            return True
+    return False
+
+
+@njit(cache=True, inline="always")
+def _goal_below(tree, gpolys, q):
+    """Does the goal lie in what hangs from rectangle q (`_mesh._pendant_forest`)?"""
+    for i in range(gpolys.shape[0]):
+        p = gpolys[i]
+        if p >= 0 and tree[q, 1] <= tree[p, 1] <= tree[q, 2]:
             return True
     return False
 
@@ -171,7 +183,7 @@ def _exit_step(rects, vs, p0, m, kk, P, rx, ry, dx, dy):
 
 
 @njit(cache=True)
-def _search(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, sx, sy, tx, ty, lm, lt, ls, flood, pt_ptr, pt_idx,
+def _search(ptr, vx, vy, nbr, twin, degree, tree, rects, vs, lattice, label, sx, sy, tx, ty, lm, lt, ls, flood, pt_ptr, pt_idx,
             pts, reached, nf, ni, hk, hv, free, best, bkey, stamp, tag, stats):
     """The exact shortest path length from s to t (both in free space), inf when there is none,
     or -1 when the node arrays (nf, ni, hk, hv, free) ran out of room.
@@ -292,8 +304,13 @@ def _search(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, sx, sy, t
         for step in range(first, last + 1):
             j = p0 + (kk + step) % m
             q = nbr[j]
-            if q < 0 or degree[q] == 1 and (pt_ptr[q + 1] == pt_ptr[q] if flood else not _is_goal(gpolys, q)):
-                continue  # a wall, or a dead end without the goal
+            if q < 0:
+                continue
+            if flood:
+                if degree[q] == 1 and pt_ptr[q + 1] == pt_ptr[q]:
+                    continue  # a dead end without a point to reach
+            elif tree[q, 0] == P and not _goal_below(tree, gpolys, q):
+                continue  # what hangs from P by this edge only: a shortest path goes in only to the goal
             j1 = p0 + (kk + step + 1) % m
             px, py, qx, qy = vx[j], vy[j], vx[j1], vy[j1]
             for who in range(3):  # seen from r; behind a (rooted at a); behind b (rooted at b)
@@ -435,7 +452,7 @@ def _scratch(cap):
 
 
 @njit(cache=True, parallel=True)
-def landmark_floods(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, n_corners, sources, pt_ptr, pt_idx, pts, room):
+def landmark_floods(ptr, vx, vy, nbr, twin, degree, tree, rects, vs, lattice, label, n_corners, sources, pt_ptr, pt_idx, pts, room):
     """For each source point (K, 2): the exact lengths to each point of `pts` (K, M; inf where not
     reached), one search without a goal per source, in parallel."""
     k = sources.shape[0]
@@ -454,7 +471,7 @@ def landmark_floods(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, n
             tag += 1
             nf, ni, hk, hv, free = _scratch(cap)
             reached[i, :] = np.inf
-            d = _search(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, sources[i, 0], sources[i, 1], 0.0, 0.0, none,
+            d = _search(ptr, vx, vy, nbr, twin, degree, tree, rects, vs, lattice, label, sources[i, 0], sources[i, 1], 0.0, 0.0, none,
                         none1, none1, flood, pt_ptr, pt_idx, pts, reached[i], nf, ni, hk, hv, free, best, bkey,
                         stamp, tag, stats)
             if d >= 0.0:
@@ -464,7 +481,7 @@ def landmark_floods(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, n
 
 
 @njit(cache=True, parallel=True)
-def pair_lengths(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, n_corners, starts, goals, lm, lt, ls, chunks, room,
+def pair_lengths(ptr, vx, vy, nbr, twin, degree, tree, rects, vs, lattice, label, n_corners, starts, goals, lm, lt, ls, chunks, room,
                  counts):
     """`_search` for each (start, goal) pair, in parallel over a few chunks of pairs, each with its
     own scratch; each length is written at its pair's index, so the result does not depend on the
@@ -489,7 +506,7 @@ def pair_lengths(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, n_co
         for i in range(c, m, chunks):
             while True:
                 tag += 1
-                d = _search(ptr, vx, vy, nbr, twin, degree, rects, vs, lattice, label, starts[i, 0], starts[i, 1], goals[i, 0],
+                d = _search(ptr, vx, vy, nbr, twin, degree, tree, rects, vs, lattice, label, starts[i, 0], starts[i, 1], goals[i, 0],
                             goals[i, 1], lm, lt[i], ls[i], flood, no_ptr, no_idx, no_pts, no_reach,
                             nf, ni, hk, hv, free, best, bkey, stamp, tag, counts[i])
                 if d >= 0.0:
@@ -577,7 +594,7 @@ class Polyanya:
             # the corners as points too: a length reached there is exact (the goal's own test)
             pts = np.ascontiguousarray(np.vstack([s, t, self.corners]))
             pt_ptr, pt_idx = _points_by_polygon(m.label, pts, m.n_polygons)
-            reached = landmark_floods(m.ptr, m.vx, m.vy, m.nbr, m.twin, m.degree, m.rects, m.vs, self.lattice, m.label,
+            reached = landmark_floods(m.ptr, m.vx, m.vy, m.nbr, m.twin, m.degree, m.tree, m.rects, m.vs, self.lattice, m.label,
                                       self.n_corners, src, pt_ptr, pt_idx, pts, FLOOD_ROOM)
             ls, lt = np.ascontiguousarray(reached[:, :n].T), np.ascontiguousarray(reached[:, n:2 * n].T)
             lm = np.ascontiguousarray(reached[:, 2 * n:])
@@ -586,7 +603,7 @@ class Polyanya:
         else:
             lm, ls, lt = np.zeros((0, max(self.n_corners, 1))), np.zeros((n, 0)), np.zeros((n, 0))
         self.counts = np.zeros((n, 2), np.int64)
-        out = pair_lengths(m.ptr, m.vx, m.vy, m.nbr, m.twin, m.degree, m.rects, m.vs, self.lattice, m.label, self.n_corners, s, t,
+        out = pair_lengths(m.ptr, m.vx, m.vy, m.nbr, m.twin, m.degree, m.tree, m.rects, m.vs, self.lattice, m.label, self.n_corners, s, t,
                            lm, lt, ls, 4 * numba.get_num_threads(), NODE_ROOM, self.counts)
         out[bad] = np.inf
         return out
