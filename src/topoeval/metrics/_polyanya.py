@@ -190,10 +190,9 @@ def _search(ptr, vx, vy, nbr, twin, degree, tree, rects, vs, lattice, label, sx,
 
     lm (K, C): landmark distances to the corners (inf where unknown), lt and ls (K,) to t and s;
     they tighten the bound on the rest of the way (K = 0: none). With `flood`, there is no goal:
-    the search runs until no node is left, so that `best` holds the exact length to every corner
-    reached (where stamp == tag), and `reached` the length to each of the points `pts` listed per
-    polygon in pt_ptr, pt_idx. stats (2,) gains the peak number of nodes held and the number of
-    nodes expanded."""
+    the search runs until no node is left, and `reached` gets the exact length to each of the
+    points `pts` listed per polygon in pt_ptr, pt_idx (tested as the goal is). tree: the mesh's
+    pendant forest. stats (2,) gains the peak number of nodes held and the number expanded."""
     cap = nf.shape[0]
     h, w = label.shape
     # the rectangles holding s (seen whole from s) and t
