@@ -78,3 +78,24 @@ def test_a_heading_a_radian_off_is_found_with_the_window_the_uncertainty_asks():
     # a window cut at 0.6 rad does not reach the truth: its best fit is a wrong one
     pose, rms, _ = _best(field, pts, pred, (min(window[0], 1.0), 0.6))
     assert abs(wrap(pose[2])) > 0.2
+
+
+def test_the_tracker_finds_a_heading_a_radian_off():
+    """The mapper's tracking, its filter a radian off and knowing it (0.45 rad): the search
+    spans the filter's 3 sigmas and the pose is found again."""
+    from topoeval.mappers import get_mapper
+    from topoeval.mappers.localgrid.mapper import _Location
+
+    m = get_mapper("localgrid", grid_radius=3.0)
+    g = _room()
+    g.version = 5
+    m.locs, m.poses, m.cur = [_Location(g, 0.0)], np.zeros((1, 3)), 0
+    pts = g.obstacle_points(0.6, 0.1)
+    pts = pts[np.hypot(pts[:, 0], pts[:, 1]) < 2.5]     # seen from the origin, heading 0
+    pred = np.array([0.2, -0.1, 1.0])
+    for f in m.filter.models:
+        f.pose = pred.copy()
+        f.cov[:3, :3] = np.diag([0.15 ** 2, 0.15 ** 2, 0.45 ** 2])
+    m.filter.pose = pred.copy()
+    m._track(0, pts)
+    assert math.hypot(*m.rel[:2]) < 0.05 and abs(wrap(m.rel[2])) < 0.02

@@ -51,7 +51,7 @@ from .loop_closure import best_rotation, descriptor, similarity, verify
 from .matching import distance_field, fit_cost, match_covariance, refine, search
 from .pose_graph import (Constraint, between, chain_covariance, chain_lengths, chain_tree, compose, inverse,
                          inverse_covariance, optimize, rotate_covariance, transform, wrap)
-from .tracking import ModeFilter, PoseFilter
+from .tracking import ModeFilter, PoseFilter, search_window
 from ..registry import register_mapper
 
 
@@ -308,13 +308,7 @@ class LocalGridMapper(Mapper):
         p = self.params
         if p.track_sigmas <= 0:
             return None
-        cov = self.filter.pose_cov
-        sxy = p.track_sigmas * math.sqrt(max(float(np.linalg.eigvalsh(cov[:2, :2]).max()), 0.0))
-        syaw = p.track_sigmas * math.sqrt(max(float(cov[2, 2]), 0.0))
-        # Gauss-Newton converges within about a cell and a half of the distance field's slope
-        if sxy <= 3 * p.resolution and syaw * p.max_range * 0.5 <= 3 * p.resolution:
-            return None
-        return min(sxy, 1.0), min(syaw, 0.6)
+        return search_window(self.filter.pose_cov, p.track_sigmas, p.resolution, 0.5 * p.max_range, p.grid_radius)
 
     def _track_search(self, field: np.ndarray, pts: np.ndarray, pred: np.ndarray, window: tuple[float, float],
                       local: tuple) -> tuple:
