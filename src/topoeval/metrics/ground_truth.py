@@ -11,6 +11,7 @@ trajectory, never on the graph. Build them once and pass them to every evaluatio
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import json
@@ -57,10 +58,13 @@ class GroundTruth:
     trajectory_digest: str | None
     summary: dict  # what the diagnostics report about the regions
 
-    @property
+    @functools.cached_property
     def region_mask(self) -> np.ndarray:
-        return np.isin(self.world.raw_regions[0], self.regions) if len(self.regions) else \
+        """(H, W) bool, read-only: the scored cells, computed once for every graph scored with it."""
+        mask = np.isin(self.world.raw_regions[0], self.regions) if len(self.regions) else \
             np.zeros(self.world.map.shape, bool)
+        mask.flags.writeable = False
+        return mask
 
     def check(self, occupancy_map: OccupancyMap, config: EvalConfig, gt_xy: np.ndarray | None) -> None:
         """Refuse to score with a ground truth built for another map, settings or trajectory."""
