@@ -124,6 +124,11 @@ def aces_map(resolution: float) -> OccupancyMap | None:
         return open_episode(ep).gt_map
 
 
+# the real maps of --real, each made on demand (None without ../shared/data)
+REAL_MAPS = (("Willow Garage (gmapping, greys not free)", willow_map), ("ACES3 from scans, 0.1 m", lambda: aces_map(0.1)),
+             ("ACES3 from scans, 0.05 m", lambda: aces_map(0.05)))
+
+
 def random_graph(m: OccupancyMap, n_vertices: int, n_edges: int, seed: int = 0) -> TopoGraph:
     """Vertices at random free cells; each edge joins a vertex to one of its nearest neighbours."""
     from scipy.spatial import cKDTree
@@ -371,8 +376,7 @@ def main() -> None:
         sizes = (args.size,) if args.size else (2000, 1000)
         maps = [] if args.real else [(f"SLAM-like floor {n}x{n}", lambda n=n: slam_like(n, n, 0.05)) for n in sizes]
         if not args.slam:
-            maps += [("Willow Garage (gmapping, greys not free)", willow_map), ("ACES3 from scans, 0.1 m", lambda: aces_map(0.1)),
-                     ("ACES3 from scans, 0.05 m", lambda: aces_map(0.05))]
+            maps += list(REAL_MAPS)
         for name, make in maps:
             if args.only and args.only not in name:
                 continue
@@ -392,9 +396,7 @@ def main() -> None:
     if not args.real:
         run("large office floor", office_floor(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages, threads)
         run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages, threads)
-    for name, make in (("Willow Garage (gmapping, greys not free)", willow_map),
-                       ("ACES3 from scans, 0.1 m", lambda: aces_map(0.1)),
-                       ("ACES3 from scans, 0.05 m", lambda: aces_map(0.05))):
+    for name, make in REAL_MAPS:
         if args.only and args.only not in name:
             continue
         m = make()
