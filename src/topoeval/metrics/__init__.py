@@ -23,7 +23,7 @@ from .connectivity import component_labels, count_components, coverage_mask
 from .consistency import consistency, pair_ratios, close_pairs
 from .ground_truth import GroundTruth, build_ground_truth
 from .navigation import NavPairs, navigate, sample_pairs
-from .reconstruct import reconstruct_positions
+from .reconstruct import anchor_groups, reconstruct_positions
 from .safety import edges_blocked
 from .world import GridWorld
 
@@ -93,6 +93,11 @@ def consistency_family(graph: TopoGraph, gt_xy: np.ndarray, est_xy: np.ndarray, 
         sweep.append({"delta": delta, "consistency": float(np.mean(pair_ratios(gt_xy, est_xy, p))) if len(p) else 1.0,
                       "pairs": len(p)})
     diag["sweep"] = sweep
+    groups = anchor_groups(graph)
+    if groups is not None:  # pairs of one rigid group are consistent by construction: the rest alone
+        across = groups[pairs[:, 0]] != groups[pairs[:, 1]]
+        diag["across_anchors"] = {"consistency": float(np.mean(ratios[across])) if across.any() else 1.0,
+                                  "pairs": int(across.sum())}
     return {"consistency": value, "consistency_pairs": len(pairs)}, {"consistency": diag}, {}
 
 

@@ -45,6 +45,21 @@ def anchor_poses(graph: TopoGraph) -> np.ndarray | None:
     return out
 
 
+def anchor_groups(graph: TopoGraph) -> np.ndarray | None:
+    """(N,) the rigid group of each vertex, or None where positions are not reconstructed.
+
+    Vertices anchored at the same time (with the same `anchor_pose`, where given) are moved by one
+    transform, so their distances are kept exactly: their pairs are consistent by construction.
+    """
+    if graph.frame == "ground_truth" or not graph.has_anchor_times():
+        return None
+    key = graph.anchor_times.reshape(-1, 1)
+    own = anchor_poses(graph)
+    if own is not None:
+        key = np.column_stack([key, own])
+    return np.unique(key, axis=0, return_inverse=True)[1].reshape(-1)
+
+
 def _matrices(pose7: np.ndarray, planar: bool) -> np.ndarray:
     from ..trajectory import quat_to_matrix, quat_to_yaw
 
