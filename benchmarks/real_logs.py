@@ -44,6 +44,8 @@ def run_case(episode: Path, method: str, poses: str, params: dict, nav_pairs: in
     est = ep.odom_trajectory() if poses == "odom" else ep.gt_trajectory()
     res = evaluate(graph, ep.gt_map, ep.gt_trajectory(), est, EvalConfig(nav_pairs=nav_pairs))
     row = {k: float(res.values[k]) for k in COLUMNS}
+    # without the pairs that one anchor's frame makes consistent by construction (docs/metrics.md)
+    row["consistency_across"] = float(res.diagnostics["consistency"].get("across_anchors", {}).get("consistency", row["consistency"]))
     row["vertices"] = graph.num_vertices
     stats = graph.meta.get("stats", {})
     row["loops"] = stats.get("loops", 0)
@@ -75,8 +77,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         work = args.work or Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
-        print("| log | condition | " + " | ".join(COLUMNS) + " | vertices | loops | frames/s |")
-        print("|---|---|" + "---:|" * (len(COLUMNS) + 3))
+        print("| log | condition | " + " | ".join(COLUMNS) + " | consistency_across | vertices | loops | frames/s |")
+        print("|---|---|" + "---:|" * (len(COLUMNS) + 4))
         for log in args.logs:
             cases = [] if args.only_exact else [(f"paper:{s}", s, "odom") for s in seeds]
             if not args.no_exact:
@@ -87,7 +89,8 @@ def main() -> None:
                 rows.append(row)
                 cells = [f"{row['components']:.0f}"] + [f"{row[k]:.3f}" for k in COLUMNS[1:]]
                 print(f"| {row['log']} | {cond} | " + " | ".join(cells)
-                      + f" | {row['vertices']} | {row['loops']} | {row['fps']:.0f} |", flush=True)
+                      + f" | {row['consistency_across']:.3f} | {row['vertices']} | {row['loops']} | {row['fps']:.0f} |",
+                      flush=True)
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
 
