@@ -1,7 +1,7 @@
 """Scan registration on real laser logs: localgrid's matcher against small_gicp's ICP variants.
 
     pip install small_gicp
-    python benchmarks/bench_registration.py ../shared/data/carmen/*.log.gz
+    python benchmarks/bench_registration.py aces-corrected.log.gz fhw-corrected.log.gz   # CARMEN logs
     python benchmarks/bench_registration.py LOG --pairs 100 --json registration.json
 
 Each case aligns one scan (the source) to a small map of five scans around another (the target:
