@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from bench_metrics import aces_map, random_graph, slam_like, willow_map
+from bench_metrics import aces_map, available, random_graph, slam_like, willow_map
 from topoeval.config import EvalConfig
 from topoeval.metrics import (build_ground_truth, connectivity_family, consistency_family, coverage_family,
                               evaluate, navigation_family, safety_family)
@@ -125,17 +125,11 @@ def main():
     import numba
 
     print(f"numba threads: {numba.get_num_threads()}")
-    cases = (("SLAM-like floor", lambda: slam_like(2000, 2000, 0.05, seed=0), 5000, 10000),
-             ("Willow Garage (gmapping, greys not free)", willow_map, 620, 1200),
-             ("ACES3 from scans, 0.05 m", lambda: aces_map(0.05), 620, 1200))
-    for name, make, nv, ne in cases:
-        if args.only and args.only not in name:
-            continue
-        m = make()
-        if m is None:
-            print(f"\n== {name}: skipped (../shared/data is not present)")
-            continue
-        run(name, m, nv, ne, args.repeats, args.coverage_only)
+    cases = {"SLAM-like floor": (lambda: slam_like(2000, 2000, 0.05, seed=0), 5000, 10000),  # make, vertices, edges
+             "Willow Garage (gmapping, greys not free)": (willow_map, 620, 1200),
+             "ACES3 from scans, 0.05 m": (lambda: aces_map(0.05), 620, 1200)}
+    for name, m in available(((name, c[0]) for name, c in cases.items()), args.only):
+        run(name, m, *cases[name][1:], args.repeats, args.coverage_only)
 
 
 if __name__ == "__main__":

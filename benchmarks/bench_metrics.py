@@ -129,6 +129,18 @@ REAL_MAPS = (("Willow Garage (gmapping, greys not free)", willow_map), ("ACES3 f
              ("ACES3 from scans, 0.05 m", lambda: aces_map(0.05)))
 
 
+def available(maps, only: str = ""):
+    """(name, map) of each (name, make) whose name contains `only` and whose data is present."""
+    for name, make in maps:
+        if only and only not in name:
+            continue
+        m = make()
+        if m is None:
+            print(f"\n== {name}: skipped (../shared/data is not present)")
+            continue
+        yield name, m
+
+
 def random_graph(m: OccupancyMap, n_vertices: int, n_edges: int, seed: int = 0) -> TopoGraph:
     """Vertices at random free cells; each edge joins a vertex to one of its nearest neighbours."""
     from scipy.spatial import cKDTree
@@ -377,13 +389,7 @@ def main() -> None:
         maps = [] if args.real else [(f"SLAM-like floor {n}x{n}", lambda n=n: slam_like(n, n, 0.05)) for n in sizes]
         if not args.slam:
             maps += list(REAL_MAPS)
-        for name, make in maps:
-            if args.only and args.only not in name:
-                continue
-            m = make()
-            if m is None:
-                print(f"\n== {name}: skipped (../shared/data is not present)")
-                continue
+        for name, m in available(maps, args.only):
             compare_paths(name, m, 1000, args.paths, args.landmarks)
         return
     if args.slam:
@@ -396,13 +402,7 @@ def main() -> None:
     if not args.real:
         run("large office floor", office_floor(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages, threads)
         run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages, threads)
-    for name, make in REAL_MAPS:
-        if args.only and args.only not in name:
-            continue
-        m = make()
-        if m is None:
-            print(f"\n== {name}: skipped (../shared/data is not present)")
-            continue
+    for name, m in available(REAL_MAPS, args.only):
         run(name, m, 620, 1200, 1000, args.budget, args.stages, threads)
 
 
