@@ -116,22 +116,28 @@ def bend_octants(blocked: np.ndarray, corners: np.ndarray, quad: np.ndarray) -> 
     return narrow.astype(np.uint8), wide.astype(np.uint8)
 
 
-def _runs(blocked: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+@njit(cache=True)
+def _runs(blocked):
     """For each cell (r, s) of an (L, S) grid, the first r' >= r in its column s that is blocked,
     and the first that is free (L when none): (L + 1, S) int32 each, row L all L."""
-    n = blocked.shape[0]
-    idx = np.arange(n, dtype=np.int32)[:, None]
-    out = []
-    for want in (True, False):
-        at = np.where((blocked != 0) == want, idx, np.int32(n))
-        nxt = np.minimum.accumulate(at[::-1], axis=0)[::-1]
-        out.append(np.ascontiguousarray(np.vstack([nxt, np.full((1, blocked.shape[1]), n, np.int32)]).astype(np.int32)))
-    return out[0], out[1]
+    n, m = blocked.shape
+    nb = np.full((n + 1, m), n, np.int32)
+    fr = np.full((n + 1, m), n, np.int32)
+    for r in range(n - 1, -1, -1):
+        for s in range(m):
+            if blocked[r, s] != 0:
+                nb[r, s] = r
+                fr[r, s] = fr[r + 1, s]
+            else:
+                nb[r, s] = nb[r + 1, s]
+                fr[r, s] = r
+    return nb, fr
 
 
 def scan_index(blocked: np.ndarray, corners: np.ndarray) -> tuple:
-    """What the scans read: blocked runs along the columns and along the rows, and the corners on
-    each lattice column (sorted by y) and each lattice row (sorted by x), as CSR."""
+    """What the scans read: blocked runs along the columns and along the rows, the corners on
+    each lattice column (sorted by y) and each lattice row (sorted by x) as CSR, and for each
+    lattice line and position along it the first of the line's corners at or after it."""
     h, w = blocked.shape
     nbc, frc = _runs(blocked)
     nbr, frr = _runs(np.ascontiguousarray(blocked.T))
@@ -142,7 +148,19 @@ def scan_index(blocked: np.ndarray, corners: np.ndarray) -> tuple:
     cptr = np.searchsorted(x[by_col], np.arange(w + 2)).astype(np.int64)
     rptr = np.searchsorted(y[by_row], np.arange(h + 2)).astype(np.int64)
     return (nbc, frc, cptr, np.ascontiguousarray(y[by_col]), by_col.astype(np.int64),
-            nbr, frr, rptr, np.ascontiguousarray(x[by_row]), by_row.astype(np.int64))
+            nbr, frr, rptr, np.ascontiguousarray(x[by_row]), by_row.astype(np.int64),
+            _first_at(x, y, cptr, w, h), _first_at(y, x, rptr, h, w))
+
+
+def _first_at(line, pos, ptr, n_lines, n_pos):
+    """(n_pos + 2, n_lines + 1) int32: at [q, l], the index (in the order sorted by line, then
+    position) of the first corner on lattice line l at position q or after (ptr[l + 1] if none);
+    neighbouring lines side by side, as a scan reads them."""
+    out = np.zeros((n_pos + 2, n_lines + 1), np.int32)
+    out[pos + 1, line] = 1  # at most one corner per lattice point
+    np.cumsum(out, axis=0, out=out)
+    out += ptr[None, :n_lines + 1].astype(np.int32)
+    return out
 
 
 @njit(cache=True, inline="always")
@@ -233,6 +251,26 @@ def _grow(buf, n):
     return out
 
 
+@njit(cache=True)
+def _grow_rows(buf):
+    out = np.empty((buf.shape[0], 2 * buf.shape[1]), buf.dtype)
+    out[:, :buf.shape[1]] = buf
+    return out
+
+
+@njit(cache=True, inline="always")
+def _lower_bound_row(vals, row, hi, x):
+    """`_lower_bound` in vals[row, :hi]."""
+    lo = 0
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if vals[row, mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
 @njit(cache=True, inline="always")
 def _lower_bound(vals, lo, hi, x):
     while lo < hi:
@@ -252,22 +290,25 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
     sure[j] is set when the corner's ray keeps clear, by a margin, of every blocked cell before
     the last strip: then only the segment's piece in that strip needs the exact test."""
     if o < 2:
-        nb, fr, ptr, bval, ids = idx[0], idx[1], idx[2], idx[3], idx[4]
+        nb, fr, ptr, bval, ids, first = idx[0], idx[1], idx[2], idx[3], idx[4], idx[10]
     else:
-        nb, fr, ptr, bval, ids = idx[5], idx[6], idx[7], idx[8], idx[9]
+        nb, fr, ptr, bval, ids, first = idx[5], idx[6], idx[7], idx[8], idx[9], idx[11]
+    n_pos = first.shape[0] - 2
     if lo0 > hi0:
         return out, sure, n_out
     n_strips = nb.shape[1]
-    lo = np.empty(64)
-    hi = np.empty(64)
-    nlo = np.empty(64)
-    nhi = np.empty(64)
-    lo[0] = lo0
-    hi[0] = hi0
+    # the intervals in view: rows h, h + 1 of iv (low and high slopes) for this strip, rows g, g + 1
+    # for the strip before; one buffer, never swapped, since reassigning arrays in the loop costs
+    # reference counting
+    iv = np.empty((4, 64))
+    h = 0
+    g = 2
+    iv[0, 0] = lo0
+    iv[1, 0] = hi0
     k = 1
-    nlo[0] = lo0
-    nhi[0] = hi0
-    ko = 1  # intervals before the last strip (in nlo, nhi after the swap)
+    iv[2, 0] = lo0
+    iv[3, 0] = hi0
+    ko = 1  # intervals before the last strip (rows g, g + 1 after the strip)
     c = int(math.floor(pa))
     x0 = pa
     while k > 0:
@@ -280,8 +321,8 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
         d1 = x1 - pa
         nk = 0
         for i in range(k):
-            l = lo[i]
-            u = hi[i]
+            l = iv[h, i]
+            u = iv[h + 1, i]
             r = int(math.floor(pb + min(l * d0, l * d1))) - 1
             r1 = int(math.floor(pb + max(u * d0, u * d1))) + 1
             cur = l
@@ -306,23 +347,20 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
                 if a > u:
                     break
                 if a >= cur:
-                    if nk == nlo.shape[0]:
-                        nlo = _grow(nlo, nk)
-                        nhi = _grow(nhi, nk)
-                    nlo[nk] = cur
-                    nhi[nk] = a
+                    if nk == iv.shape[1]:
+                        iv = _grow_rows(iv)
+                    iv[g, nk] = cur
+                    iv[g + 1, nk] = a
                     nk += 1
                 if b > cur:
                     cur = b
             if cur <= u:
-                if nk == nlo.shape[0]:
-                    nlo = _grow(nlo, nk)
-                    nhi = _grow(nhi, nk)
-                nlo[nk] = cur
-                nhi[nk] = u
+                if nk == iv.shape[1]:
+                    iv = _grow_rows(iv)
+                iv[g, nk] = cur
+                iv[g + 1, nk] = u
                 nk += 1
-        lo, nlo = nlo, lo
-        hi, nhi = nhi, hi
+        h, g = g, h
         ko = k
         k = nk
         # the corners on the next lattice line that are still in view
@@ -340,10 +378,11 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
         for i in range(k):
             if j == p1:
                 break
-            b1 = int(math.floor(pb + hi[i] * d + _ROW_EPS))
+            b1 = int(math.floor(pb + iv[h + 1, i] * d + _ROW_EPS))
             if bval[j] > b1:
                 continue
-            j = _lower_bound(bval, j, p1, int(math.ceil(pb + lo[i] * d - _ROW_EPS)))
+            q = min(max(int(math.ceil(pb + iv[h, i] * d - _ROW_EPS)), 0), n_pos + 1)
+            j = max(j, first[q, line])
             while j < p1 and bval[j] <= b1:
                 cj = ids[j]
                 sl = (bval[j] - pb) / d
@@ -356,8 +395,8 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
                     sure = _grow(sure, n_out)
                 out[n_out] = cj
                 # the interval holding the slope before the last strip, and the margins to its ends
-                m = _lower_bound(nhi, 0, ko, sl)
-                sure[n_out] = m < ko and nlo[m] + _MARGIN < sl and sl + _MARGIN < nhi[m] and c - 1 > pa
+                m = _lower_bound_row(iv, g + 1, ko, sl)
+                sure[n_out] = m < ko and iv[g, m] + _MARGIN < sl and sl + _MARGIN < iv[g + 1, m] and c - 1 > pa
                 n_out += 1
     return out, sure, n_out
 
@@ -834,14 +873,40 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
     return best
 
 
+@njit(cache=True, parallel=True)
+def _csr(corners, a, b):
+    """The symmetric graph of the edges a[i]-b[i] (each listed once) as CSR: indptr, indices (sorted
+    within each row) and weights (the edges' lengths)."""
+    n = corners.shape[0]
+    indptr = np.zeros(n + 1, np.int64)
+    for i in range(a.shape[0]):
+        indptr[a[i] + 1] += 1
+        indptr[b[i] + 1] += 1
+    for r in range(n):
+        indptr[r + 1] += indptr[r]
+    fill = indptr[:-1].copy()
+    indices = np.empty(indptr[n], np.int64)
+    for i in range(a.shape[0]):
+        indices[fill[a[i]]] = b[i]
+        fill[a[i]] += 1
+        indices[fill[b[i]]] = a[i]
+        fill[b[i]] += 1
+    weights = np.empty(indptr[n])
+    for r in prange(n):
+        lo, hi = indptr[r], indptr[r + 1]
+        indices[lo:hi] = np.sort(indices[lo:hi])
+        for e in range(lo, hi):
+            c = indices[e]
+            weights[e] = np.hypot(corners[r, 0] - corners[c, 0], corners[r, 1] - corners[c, 1])
+    return indptr, indices, weights
+
+
 # --- the whole graph ------------------------------------------------------------------------------
 class VisibilityGraph:
     """Convex corners (C, 2) in cells, their quadrants, octant masks, a lattice index (H+1, W+1;
     -1 where no corner), what their scans read, and the graph among them (CSR)."""
 
     def __init__(self, blocked: np.ndarray, clear: np.ndarray, region: np.ndarray | None = None):
-        from scipy import sparse
-
         self.blocked, self.clear = blocked, clear
         corners, quad = convex_corners(blocked, region)
         narrow, wide = bend_octants(blocked, corners, quad)
@@ -869,12 +934,7 @@ class VisibilityGraph:
                 b = np.r_[b[keep], extra.astype(np.int64)]
             a_parts.append(rows)
             b_parts.append(b)
-        a, b = np.concatenate(a_parts), np.concatenate(b_parts)
-        w = np.hypot(*(corners[a] - corners[b]).T)
-        m = sparse.coo_matrix((np.r_[w, w], (np.r_[a, b], np.r_[b, a])), shape=(n, n)).tocsr()
-        m.sort_indices()
-        self.indptr, self.indices, self.weights = (m.indptr.astype(np.int64), m.indices.astype(np.int64),
-                                                   m.data.astype(np.float64))
+        self.indptr, self.indices, self.weights = _csr(corners, np.concatenate(a_parts), np.concatenate(b_parts))
 
     @property
     def csr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
