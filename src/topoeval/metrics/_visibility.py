@@ -245,13 +245,6 @@ def _slope(da, db):
 
 
 @njit(cache=True)
-def _grow(buf, n):
-    out = np.empty(max(16, 2 * buf.shape[0]), buf.dtype)
-    out[:n] = buf[:n]
-    return out
-
-
-@njit(cache=True)
 def _grow_rows(buf):
     out = np.empty((buf.shape[0], 2 * buf.shape[1]), buf.dtype)
     out[:, :buf.shape[1]] = buf
@@ -284,8 +277,10 @@ def _lower_bound(vals, lo, hi, x):
 
 @njit(cache=True)
 def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
-    """Append to `out` the corners whose direction from p = (pa, pb) (cone coordinates) has a
-    slope in [lo0, hi0] and that no run of blocked cells shadows. Returns (out, sure, n_out).
+    """Append to `out` (from n_out) the corners whose direction from p = (pa, pb) (cone
+    coordinates) has a slope in [lo0, hi0] and that no run of blocked cells shadows. Returns the
+    new n_out. `out` and `sure` have room for every corner (a scan lists each at most once): an
+    array that may be reassigned in the loop costs reference counting there (a third longer).
 
     sure[j] is set when the corner's ray keeps clear, by a margin, of every blocked cell before
     the last strip: then only the segment's piece in that strip needs the exact test."""
@@ -295,7 +290,7 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
         nb, fr, ptr, bval, ids, first = idx[5], idx[6], idx[7], idx[8], idx[9], idx[11]
     n_pos = first.shape[0] - 2
     if lo0 > hi0:
-        return out, sure, n_out
+        return n_out
     n_strips = nb.shape[1]
     # the intervals in view: rows h, h + 1 of iv (low and high slopes) for this strip, rows g, g + 1
     # for the strip before; one buffer, never swapped, since reassigning arrays in the loop costs
@@ -390,15 +385,12 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
                 if stamp[cj] == tag:
                     continue
                 stamp[cj] = tag
-                if n_out == out.shape[0]:
-                    out = _grow(out, n_out)
-                    sure = _grow(sure, n_out)
                 out[n_out] = cj
                 # the interval holding the slope before the last strip, and the margins to its ends
                 m = _lower_bound_row(iv, g + 1, ko, sl)
                 sure[n_out] = m < ko and iv[g, m] + _MARGIN < sl and sl + _MARGIN < iv[g + 1, m] and c - 1 > pa
                 n_out += 1
-    return out, sure, n_out
+    return n_out
 
 
 @njit(cache=True)
@@ -407,12 +399,19 @@ def scan_candidates(idx, px, py, octs, stamp, tag, upper=False):
     segment, in the directions of the closed octants of bitmask `octs` (`bend_octants`; -1 for
     all). With `upper`, only directions (dx, dy) with dy > 0, or dy = 0 and dx > 0 (the corners
     after p in `convex_corners`' row-major order, and some others). `stamp` (C,) int64 marks
-    corners already listed in scan `tag`; `idx` is `scan_index`."""
-    out = np.empty(64, np.int64)
-    sure = np.empty(64, np.bool_)
+    corners already listed in scan `tag`; `idx` is `scan_index`. Returns (corners, sure)."""
+    out = np.empty(stamp.shape[0], np.int64)
+    sure = np.empty(stamp.shape[0], np.bool_)
+    n = _scan_into(idx, px, py, octs, stamp, tag, upper, out, sure)
+    return out[:n], sure[:n]
+
+
+@njit(cache=True)
+def _scan_into(idx, px, py, octs, stamp, tag, upper, out, sure):
+    """`scan_candidates` into the caller's out and sure (room for every corner): returns how many."""
     n = 0
     if not (0.0 <= px <= idx[0].shape[1] and 0.0 <= py <= idx[5].shape[1]):
-        return out[:0], sure[:0]  # outside the grid (or not a number): nothing is in view
+        return 0  # outside the grid (or not a number): nothing is in view
     for o in range(4):
         if upper and o == 3:
             continue  # south: every direction has dy < 0
@@ -433,8 +432,8 @@ def scan_candidates(idx, px, py, octs, stamp, tag, upper=False):
         hi = 1.0 + _SLOPE_EPS if want_h else 0.0
         if upper and o < 2:
             lo = max(lo, 0.0)  # east and west: dy >= 0
-        out, sure, n = _scan_cone(idx, o, pa, pb, lo, hi, out, sure, n, stamp, tag)
-    return out[:n], sure[:n]
+        n = _scan_cone(idx, o, pa, pb, lo, hi, out, sure, n, stamp, tag)
+    return n
 
 
 @njit(cache=True)
@@ -500,12 +499,14 @@ def corner_neighbours(blocked, clear, idx, corners, live, cap, lo, hi):
     chunks = min(hi - lo, 16)
     for t in prange(chunks):
         stamp = np.zeros(n, np.int64)
+        cands = np.empty(n, np.int64)
+        sure = np.empty(n, np.bool_)
         for a in range(lo + t, hi, chunks):
             ax = corners[a, 0]
             ay = corners[a, 1]
-            cands, sure = scan_candidates(idx, ax, ay, live[a], stamp, a + 1, True)
+            nc = _scan_into(idx, ax, ay, live[a], stamp, a + 1, True, cands, sure)
             m = 0
-            for j in range(cands.shape[0]):
+            for j in range(nc):
                 b = cands[j]
                 if _is_neighbour(blocked, clear, corners, live, a, b, sure[j]):
                     if m < cap:
@@ -524,11 +525,13 @@ def corner_neighbours_of(blocked, clear, idx, corners, live, rows, offsets):
     chunks = min(rows.shape[0], 64)
     for t in prange(chunks):
         stamp = np.zeros(n, np.int64)
+        cands = np.empty(n, np.int64)
+        sure = np.empty(n, np.bool_)
         for r in range(t, rows.shape[0], chunks):
             a = rows[r]
-            cands, sure = scan_candidates(idx, corners[a, 0], corners[a, 1], live[a], stamp, a + 1, True)
+            nc = _scan_into(idx, corners[a, 0], corners[a, 1], live[a], stamp, a + 1, True, cands, sure)
             k = offsets[r]
-            for j in range(cands.shape[0]):
+            for j in range(nc):
                 b = cands[j]
                 if k < offsets[r + 1] and _is_neighbour(blocked, clear, corners, live, a, b, sure[j]):
                     out[k] = b
@@ -629,16 +632,16 @@ def _specials(lattice, corners, quad, narrow, wide, px, py):
 
 
 @njit(cache=True)
-def _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, ex, ey, stamp, tag):
+def _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, ex, ey, stamp, tag, cands, sure):
     """The corners c that a path from point e, bending at corner x (e in x's cells F), reaches
     along segments the graph leaves out: in x's wide but not narrow octants, c's wide ones, free
     and taut at x. Returns (ids, |x - c|)."""
     cx, cy = corners[x, 0], corners[x, 1]
-    cands, sure = scan_candidates(idx, cx, cy, wide[x] & ~narrow[x], stamp, tag)
-    ids = np.empty(cands.shape[0], np.int64)
-    lens = np.empty(cands.shape[0])
+    nc = _scan_into(idx, cx, cy, wide[x] & ~narrow[x], stamp, tag, False, cands, sure)
+    ids = np.empty(nc, np.int64)
+    lens = np.empty(nc)
     k = 0
-    for j in range(cands.shape[0]):
+    for j in range(nc):
         c = cands[j]
         dx = corners[c, 0] - cx
         dy = corners[c, 1] - cy
@@ -685,9 +688,12 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
     out = np.full(m, np.inf)
     chunks = max(1, min(m, chunks))
     for t in prange(chunks):
-        # scratch: stamp, stamp2 (tags), dist, pred, done, hc, gfirst, touched; each pair leaves them clean
+        # scratch: stamp, stamp2 (tags), dist, pred, done, hc, gfirst, touched, each pair leaves them
+        # clean; what the start's, the goal's and the off-graph scans list
         ws = (np.zeros(n, np.int64), np.zeros(n, np.int64), np.full(n, np.inf), np.full(n, -1, np.int64),
-              np.zeros(n, np.bool_), np.full(n, -1.0), np.full(n, -1, np.int64), np.empty(n, np.int64))
+              np.zeros(n, np.bool_), np.full(n, -1.0), np.full(n, -1, np.int64), np.empty(n, np.int64),
+              np.empty(n, np.int64), np.empty(n, np.bool_), np.empty(n, np.int64), np.empty(n, np.bool_),
+              np.empty(n, np.int64), np.empty(n, np.bool_))
         hk = np.empty(max(room, 1), np.float64)
         hv = np.empty(max(room, 1), np.int64)
         q = 0
@@ -715,7 +721,7 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
     (every corner it gave a distance), gfirst for its goal ways. No array is reassigned here (that
     cost reference counting in the inner loop: twice as slow), and it is inlined into the chunk's
     loop, where the scratch arrays are allocated (as a call it ran 5-10% slower)."""
-    stamp, stamp2, dist, pred, done, hc, gfirst, touched = ws
+    stamp, stamp2, dist, pred, done, hc, gfirst, touched, bs, bss, bg, bgs, bx, bxs = ws
     n = corners.shape[0]
     nl = lm.shape[1]
     if not segment_blocked_fast(blocked, clear, sx, sy, gx, gy):
@@ -723,8 +729,9 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
     if n == 0:
         return np.inf
     tag = 8 * q
-    cand_s, sure_s = scan_candidates(idx, sx, sy, -1, stamp, tag + 1)
-    cand_g, sure_g = scan_candidates(idx, gx, gy, -1, stamp, tag + 2)
+    n_s = _scan_into(idx, sx, sy, -1, stamp, tag + 1, False, bs, bss)
+    n_g = _scan_into(idx, gx, gy, -1, stamp, tag + 2, False, bg, bgs)
+    cand_s, sure_s, cand_g, sure_g = bs[:n_s], bss[:n_s], bg[:n_g], bgs[:n_g]
     if cand_s.shape[0] == 0 or cand_g.shape[0] == 0:
         return np.inf
     # tag + 3 marks the goal's candidates, tag + 4 those its scan is sure about
@@ -753,7 +760,7 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
             if segment_blocked_fast(blocked, clear, sx, sy, corners[x, 0], corners[x, 1]):
                 continue
             ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, sx, sy, stamp2,
-                                   32 * q + j + 1)
+                                   32 * q + j + 1, bx, bxs)
             d0 = math.sqrt((sx - corners[x, 0]) ** 2 + (sy - corners[x, 1]) ** 2)
             via_s = np.concatenate((via_s, ids))
             via_sx = np.concatenate((via_sx, np.full(ids.shape[0], x, np.int64)))
@@ -763,7 +770,7 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
             if segment_blocked_fast(blocked, clear, gx, gy, corners[x, 0], corners[x, 1]):
                 continue
             ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, gx, gy, stamp2,
-                                   32 * q + sp_s.shape[0] + j + 1)
+                                   32 * q + sp_s.shape[0] + j + 1, bx, bxs)
             d0 = math.sqrt((gx - corners[x, 0]) ** 2 + (gy - corners[x, 1]) ** 2)
             gnext = np.concatenate((gnext, ids))
             gvia = np.concatenate((gvia, np.full(ids.shape[0], x, np.int64)))
