@@ -7,7 +7,8 @@ import pytest
 from topoeval.mappers.localgrid.grid import LocalGrid
 from topoeval.mappers.localgrid.mapper import LocalGridParams
 from topoeval.mappers.localgrid.matching import distance_field
-from topoeval.mappers.localgrid.topology import build_graph, sight_vertices
+from topoeval.mappers.localgrid import topology
+from topoeval.mappers.localgrid.topology import build_graph, corridor_seen, observed_field, sight_vertices
 
 RES = 0.05
 STEP = 0.25  # the lattice of places tested (topology._TAKEN_CELL)
@@ -133,6 +134,62 @@ def test_the_vertices_are_deterministic_and_joined_to_their_owner():
     off = build_graph(poses, [0.0], grids, field_of, [], 0.0,
                       LocalGridParams(grid_radius=p.grid_radius, satellite_spacing=0.0, satellite_sight=False), {})
     assert off.num_vertices == 1
+
+
+def two_corridors(x, y):
+    """Two corridors 0.5 m wide along x in [-4, 4], y in [-0.5, 0] and [0.1, 0.6], a 10 cm wall
+    between them from x = -2 on (open beyond it)."""
+    outside = (x < -4) | (x > 4) | (y < -0.5) | (y > 0.6)
+    return outside | ((y >= 0) & (y <= 0.1) & (x > -2))
+
+
+@pytest.mark.parametrize("xa, xb, most", [(0.0, -1.0, 5), (-0.5, -1.5, 3), (0.5, -1.0, 5)])
+def test_a_thin_wall_with_places_on_both_sides(xa, xb, most):
+    """A location in each corridor: the places along the wall whose nearest location is the one
+    behind it (48-56 of them) all see their nearest vertex afterwards, each new vertex on its
+    owner's side; trying pairs of vertices adds none where single ones do (two must gain two)."""
+    poses = np.array([[xa, 0.35, 0.0], [xb, -0.25, 0.0]])
+    p, grids, field_of = world_of(two_corridors, poses)
+    pts = places(two_corridors, (-3.75, -0.5), (3.75, 0.6))
+    assert nearest_hidden(two_corridors, pts, poses[:, :2]).sum() >= 48
+    out = sight_vertices(poses[:, :2], [0, 1], poses, grids, field_of, p)
+    vxy = np.vstack([poses[:, :2], [xy for _, xy in out]])
+    assert not nearest_hidden(two_corridors, pts, vxy).any()
+    assert all((xy[1] > 0.1) == (i == 0) for i, xy in out)
+    assert len(out) <= most
+
+
+def test_pairs_off_give_the_same_vertices_where_singles_suffice(monkeypatch):
+    poses = np.array([[0.0, 0.35, 0.0], [-1.0, -0.25, 0.0]])
+    p, grids, field_of = world_of(two_corridors, poses)
+    a = sight_vertices(poses[:, :2], [0, 1], poses, grids, field_of, p)
+    monkeypatch.setattr(topology, "_PAIR_TRIES", 0)
+    b = sight_vertices(poses[:, :2], [0, 1], poses, grids, field_of, p)
+    np.testing.assert_array_equal(np.array([xy for _, xy in a]), np.array([xy for _, xy in b]))
+
+
+def test_an_edge_over_unobserved_cells_within_the_robot_radius_is_refused():
+    """A grid that saw free only a 0.2 m wide strip along y = 0 (a single ray's fan, unknown
+    around it): its centre line is observed free and no cell is occupied, but the robot's 0.18 m
+    around it was not seen. corridor_seen refuses the edge; the same grid seen free 0.4 m wide
+    around the line accepts it (the observed room at the line is then 0.4 m)."""
+    p = LocalGridParams()
+    g = LocalGrid(120, RES)
+    c = (np.arange(120) + 0.5 - 60) * RES
+    _, yy = np.meshgrid(c, c)
+    g.logodds[np.abs(yy) < 0.1] = -0.8
+    poses = np.array([[0.0, 0.0, 0.0]])
+    a, b = np.array([-2.0, 0.0]), np.array([2.0, 0.0])
+    assert topology.segment_free(a, b, (0,), poses, [g], p.robot_radius, p)  # the edge test alone lets it pass
+    assert not corridor_seen(a, b, (0,), poses, [g], p.robot_radius, p)
+    assert observed_field(g, p)[60, 60] < p.robot_radius
+    g.logodds[np.abs(yy) < 0.4] = -0.8
+    assert corridor_seen(a, b, (0,), poses, [g], p.robot_radius, p)
+    assert observed_field(g, p)[60, 60] == pytest.approx(0.4, abs=0.03)
+    g2 = LocalGrid(120, RES)  # a second grid that saw the strip narrow: one of the two is enough
+    g2.logodds[np.abs(yy) < 0.1] = -0.8
+    assert corridor_seen(a, b, (1, 0), np.vstack([poses, poses]), [g, g2], p.robot_radius, p)
+    assert not corridor_seen(a, b, (1,), np.vstack([poses, poses]), [g, g2], p.robot_radius, p)
 
 
 def test_no_locations_or_vertices():

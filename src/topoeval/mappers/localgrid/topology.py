@@ -13,6 +13,7 @@ it sees one (`sight_vertices`).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 
@@ -27,6 +28,7 @@ _LATTICE = 0.5      # candidate free-space vertices, m apart around each locatio
 _TAKEN_CELL = 0.25  # raster of space that already has a vertex near it, and of the places tested for sight, m
 _BLOCK = 1.0  # side of the blocks places are grouped in, m
 _TRIES = 16  # candidate places tried per vertex added (the most votes first, then the deepest)
+_PAIR_TRIES = 4  # of those, the ones tried with a second vertex where none gains alone
 
 
 def segment_free(xy0: np.ndarray, xy1: np.ndarray, owners: Sequence[int], poses: np.ndarray, grids: Sequence[LocalGrid],
@@ -46,16 +48,32 @@ def segment_free(xy0: np.ndarray, xy1: np.ndarray, owners: Sequence[int], poses:
     return union is not None and bool(union.mean() >= 0.95)
 
 
+def corridor_seen(xy0: np.ndarray, xy1: np.ndarray, owners: Sequence[int], poses: np.ndarray,
+                  grids: Sequence[LocalGrid], radius: float, p) -> bool:
+    """Every cell within `radius` (m) of the map-frame segment xy0-xy1 is observed free in one of
+    the grids of `owners`: the robot's whole width, not only the centre line, was seen empty."""
+    level = float(np.nextafter(p.free_threshold, -np.inf))  # cells at or above free_threshold count as obstacles
+    for i in owners:
+        g = grids[i]
+        ends = transform(inverse(poses[i]), np.array([xy0, xy1])) / g.resolution + g.n / 2.0
+        if not segment_check(g.logodds, ends[0, 0], ends[0, 1], ends[1, 0], ends[1, 1], radius / g.resolution,
+                             level, p.free_threshold)[0]:
+            return True
+    return False
+
+
 def satellites(poses: np.ndarray, grids: Sequence[LocalGrid], field_of: Callable[[int], np.ndarray],
-               p) -> list[tuple[int, np.ndarray]]:
+               p, seen_of: Callable[[int], np.ndarray] | None = None) -> list[tuple[int, np.ndarray]]:
     """Vertices for free space far from every location: (owner, map-frame xy) each.
 
     Candidates lie on a lattice around each location, in free space its grid saw, reachable from
-    it in a straight line with the robot's clearance; taken in the locations' order, nearest
+    it in a straight line over cells observed free for the robot's whole width (`seen_of`, see
+    `observed_field`); taken in the locations' order, nearest
     first, each where no vertex is within `satellite_spacing` yet.
     """
     if p.satellite_spacing <= 0 or len(poses) == 0:
         return []
+    seen_of = seen_of or (lambda i: observed_field(grids[i], p))
     local = _lattice(p.satellite_range, p.satellite_spacing * 0.75)
     cell = _TAKEN_CELL
     lo = poses[:, :2].min(axis=0) - p.satellite_range - 1.0
@@ -79,7 +97,7 @@ def satellites(poses: np.ndarray, grids: Sequence[LocalGrid], field_of: Callable
     out = []
     for i in range(len(poses)):
         g = grids[i]
-        ok = clear_from_centre(g.logodds, field_of(i), g.to_cells(local), p.robot_radius, p.free_threshold)
+        ok = clear_from_centre(g.logodds, seen_of(i), g.to_cells(local), p.robot_radius, p.free_threshold)
         for xy in transform(poses[i], local[ok]):
             if not taken[cell_of(xy)]:
                 out.append((i, xy))
@@ -131,7 +149,8 @@ def trail_vertices(count: int, edges: list, trails: dict, poses: np.ndarray, gri
 
 
 def sight_vertices(vertex_xy: np.ndarray, vertex_owner: np.ndarray, poses: np.ndarray, grids: Sequence[LocalGrid],
-                   field_of: Callable[[int], np.ndarray], p) -> list[tuple[int, np.ndarray]]:
+                   field_of: Callable[[int], np.ndarray], p,
+                   seen_of: Callable[[int], np.ndarray] | None = None) -> list[tuple[int, np.ndarray]]:
     """Vertices for free space whose nearest vertex is out of sight: (owner, map-frame xy) each.
 
     A robot put down somewhere heads for its nearest vertex in a straight line (docs/methodology.md,
@@ -143,162 +162,234 @@ def sight_vertices(vertex_xy: np.ndarray, vertex_owner: np.ndarray, poses: np.nd
     `robot_radius`), or runs over space neither saw free. Greedily, the largest cluster of failing
     places gets a vertex: of the `_TRIES` places nearer to the most of its members than their
     nearest vertex is (the deepest, farthest from obstacles, first among equals), the one that
-    fixes the most failing places net of those it would take from a vertex they see. A vertex stands only where a location within `satellite_range` sees it in a
-    straight line with the robot's clearance (its owner). A cluster no vertex helps is left, so
-    the loop ends. Open space, whose nearest vertex is in sight, gets none.
+    fixes the most failing places net of those it would take from a vertex they see. Where no
+    single vertex gains (a thin wall with a nearer vertex on its far side), a pair is tried: the
+    vertex, and a second one for the places it would take, nearer to them than it. A vertex stands
+    only where a location within `satellite_range` sees it in a straight line over cells observed
+    free for the robot's whole width (`seen_of`, the distance to the nearest cell not observed
+    free; its owner). A cluster no vertex helps is left, so the loop ends. Open space, whose
+    nearest vertex is in sight, gets none.
     """
-    from scipy import ndimage
-    from scipy.spatial import cKDTree
-
-    n = len(poses)
-    if n == 0:
-        return []
-    step = _TAKEN_CELL
-    radius = p.robot_radius
     vxy = np.asarray(vertex_xy, np.float64).reshape(-1, 2)
-    vowner = np.asarray(vertex_owner, np.int64)
-    reach = min(p.grid_radius, p.max_range)
-    lo = poses[:, :2].min(axis=0) - reach
-    hi = poses[:, :2].max(axis=0) + reach
-    shape = tuple(np.ceil((hi - lo) / step).astype(int)[::-1] + 1)  # rows (y), cols (x)
-    # per lattice cell: the nearest location that saw it free (the place's judge) and its room
-    # there, and the nearest within satellite_range with a clear straight way to it (a vertex's owner)
-    own_d = np.full(shape, np.inf)
-    own = np.full(shape, -1, np.int64)
-    host_d = np.full(shape, np.inf)
-    host = np.full(shape, -1, np.int64)
-    depth = np.zeros(shape)
-    room_of = np.zeros(shape)
-    k = int(reach / step)
-    ox, oy = (a.ravel() for a in np.meshgrid(np.arange(-k, k + 1), np.arange(-k, k + 1)))
-    for i in range(n):
-        c0 = np.rint((poses[i, :2] - lo) / step).astype(int)
-        cols, rows = c0[0] + ox, c0[1] + oy
-        inb = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])
-        rows, cols = rows[inb], cols[inb]
-        world = lo + np.column_stack([cols, rows]) * step
-        d = np.hypot(world[:, 0] - poses[i, 0], world[:, 1] - poses[i, 1])
-        g = grids[i]
-        cells = g.to_cells(transform(inverse(poses[i]), world))
-        inside = (d <= reach) & (cells.min(axis=1) >= 1) & (cells.max(axis=1) < g.n - 1)
-        rows, cols, d, cells = rows[inside], cols[inside], d[inside], cells[inside]
-        ci = cells.astype(int)
-        field = field_of(i)
-        room = (g.logodds[ci[:, 1], ci[:, 0]] < p.free_threshold)
-        rows, cols, d, cells, depth_i = rows[room], cols[room], d[room], cells[room], field[ci[room, 1], ci[room, 0]]
-        better = d < own_d[rows, cols]
-        own_d[rows[better], cols[better]] = d[better]
-        own[rows[better], cols[better]] = i
-        room_of[rows[better], cols[better]] = depth_i[better]
-        near = (d <= p.satellite_range) & (d < host_d[rows, cols])
-        if near.any():
-            ok = clear_from_centre(g.logodds, field, cells[near], p.robot_radius, p.free_threshold)
-            r, c = rows[near][ok], cols[near][ok]
-            host_d[r, c] = d[near][ok]
-            host[r, c] = i
-            depth[r, c] = depth_i[near][ok]
-    rc = np.argwhere(own >= 0)
-    if len(rc) == 0 or len(vxy) == 0:
+    if len(poses) == 0 or len(vxy) == 0:
         return []
-    pts = lo + rc[:, ::-1] * step
-    powner = own[rc[:, 0], rc[:, 1]]
-    res = grids[0].resolution
-    # a place keeps as much clearance on its way as it has, up to the robot's
-    prad = np.clip(room_of[rc[:, 0], rc[:, 1]] - 0.5 * res, 0.5 * res, radius) / res
-    dnear, vnear = cKDTree(vxy).query(pts)
+    seen_of = seen_of or (lambda i: observed_field(grids[i], p))
+    places = _Places(poses, grids, field_of, seen_of, p)
+    if len(places.pts) == 0:
+        return []
+    return _SightGreedy(places, vxy, np.asarray(vertex_owner, np.int64), poses, grids, p).run()
 
-    inv = np.array([inverse(q) for q in poses])
-    half = grids[0].n / 2.0
 
-    def cells_in(xy: np.ndarray, who: np.ndarray) -> np.ndarray:
+def observed_field(g: LocalGrid, p) -> np.ndarray:
+    """(n, n) metres from each cell of `g` to the nearest cell not observed free, capped at 1 m:
+    the room a robot has over space the laser showed empty (unknown cells count as not free)."""
+    from .matching import distance_field
+    return distance_field(g.logodds, float(np.nextafter(p.free_threshold, -np.inf)), g.resolution, 1.0)
+
+
+class _Places:
+    """The lattice of places the sight rule tests. Per place: `pts` (map-frame xy), `judge` (the
+    nearest location that saw it free), `room` (its distance to an obstacle there, m), `host` (the
+    nearest location within `satellite_range` that sees it over observed free cells with the
+    robot's clearance: the owner a vertex there gets, -1 if none) and `depth` (its room in the host's grid)."""
+
+    def __init__(self, poses: np.ndarray, grids: Sequence[LocalGrid], field_of: Callable[[int], np.ndarray],
+                 seen_of: Callable[[int], np.ndarray], p) -> None:
+        step = _TAKEN_CELL
+        reach = min(p.grid_radius, p.max_range)
+        self.lo = poses[:, :2].min(axis=0) - reach
+        hi = poses[:, :2].max(axis=0) + reach
+        self.shape = shape = tuple(np.ceil((hi - self.lo) / step).astype(int)[::-1] + 1)  # rows (y), cols (x)
+        own_d, host_d = np.full(shape, np.inf), np.full(shape, np.inf)
+        own, host = np.full(shape, -1, np.int64), np.full(shape, -1, np.int64)
+        depth, room_of = np.zeros(shape), np.zeros(shape)
+        k = int(reach / step)
+        ox, oy = (a.ravel() for a in np.meshgrid(np.arange(-k, k + 1), np.arange(-k, k + 1)))
+        for i in range(len(poses)):
+            c0 = np.rint((poses[i, :2] - self.lo) / step).astype(int)
+            cols, rows = c0[0] + ox, c0[1] + oy
+            inb = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])
+            rows, cols = rows[inb], cols[inb]
+            world = self.lo + np.column_stack([cols, rows]) * step
+            d = np.hypot(world[:, 0] - poses[i, 0], world[:, 1] - poses[i, 1])
+            g = grids[i]
+            cells = g.to_cells(transform(inverse(poses[i]), world))
+            inside = (d <= reach) & (cells.min(axis=1) >= 1) & (cells.max(axis=1) < g.n - 1)
+            rows, cols, d, cells = rows[inside], cols[inside], d[inside], cells[inside]
+            ci = cells.astype(int)
+            field = field_of(i)
+            free = g.logodds[ci[:, 1], ci[:, 0]] < p.free_threshold
+            rows, cols, d, cells, depth_i = rows[free], cols[free], d[free], cells[free], field[ci[free, 1], ci[free, 0]]
+            better = d < own_d[rows, cols]
+            own_d[rows[better], cols[better]] = d[better]
+            own[rows[better], cols[better]] = i
+            room_of[rows[better], cols[better]] = depth_i[better]
+            near = (d <= p.satellite_range) & (d < host_d[rows, cols])
+            if near.any():
+                ok = clear_from_centre(g.logodds, seen_of(i), cells[near], p.robot_radius, p.free_threshold)
+                r, c = rows[near][ok], cols[near][ok]
+                host_d[r, c] = d[near][ok]
+                host[r, c] = i
+                depth[r, c] = depth_i[near][ok]
+        self.rc = rc = np.argwhere(own >= 0)
+        self.pts = self.lo + rc[:, ::-1] * step
+        self.judge = own[rc[:, 0], rc[:, 1]]
+        self.room = room_of[rc[:, 0], rc[:, 1]]
+        self.host = host[rc[:, 0], rc[:, 1]]
+        self.depth = depth[rc[:, 0], rc[:, 1]]
+
+
+class _SightGreedy:
+    """The greedy loop of `sight_vertices` over `places`, from the vertices `vxy` (owned by `vowner`)."""
+
+    def __init__(self, places: _Places, vxy: np.ndarray, vowner: np.ndarray, poses: np.ndarray,
+                 grids: Sequence[LocalGrid], p) -> None:
+        from scipy.spatial import cKDTree
+
+        self.pl, self.grids, self.p = places, grids, p
+        self.n = len(poses)
+        self.inv = np.array([inverse(q) for q in poses])
+        self.res, self.half = grids[0].resolution, grids[0].n / 2.0
+        pts = places.pts
+        # a place keeps as much clearance on its way as it has, up to the robot's
+        self.prad = np.clip(places.room - 0.5 * self.res, 0.5 * self.res, p.robot_radius) / self.res
+        self.dnear, vnear = cKDTree(vxy).query(pts)
+        self.failing = (self.dnear > 1e-6) & ~self.sees(np.arange(len(pts)), vxy[vnear], vowner[vnear])
+        self.tree = cKDTree(pts)
+        self.out: list[tuple[int, np.ndarray]] = []
+        # blocks of places and the largest distance to a nearest vertex in each (it only shrinks), so
+        # that the places a new vertex could be nearest to are looked for in the blocks it can reach
+        keys = np.floor((pts - places.lo) / _BLOCK).astype(np.int64)
+        rows = places.shape[0] + 1
+        ids, block = np.unique(keys[:, 0] * rows + keys[:, 1], return_inverse=True)
+        block = block.ravel()
+        self.bmid = places.lo + (np.column_stack([ids // rows, ids % rows]) + 0.5) * _BLOCK
+        self.bmax = np.zeros(len(ids))
+        np.maximum.at(self.bmax, block, self.dnear)
+        self.by_block = np.argsort(block, kind="stable")
+        self.bstart = np.searchsorted(block[self.by_block], np.arange(len(ids)))
+        self.bend = np.searchsorted(block[self.by_block], np.arange(len(ids)), side="right")
+
+    def cells_in(self, xy: np.ndarray, who: np.ndarray) -> np.ndarray:
         """(K, 2) cell coordinates of map-frame points xy in the grids of locations `who`."""
-        c, s_ = np.cos(inv[who, 2]), np.sin(inv[who, 2])
-        x = c * xy[:, 0] - s_ * xy[:, 1] + inv[who, 0]
-        y = s_ * xy[:, 0] + c * xy[:, 1] + inv[who, 1]
-        return np.column_stack([x, y]) / res + half
+        inv = self.inv
+        c, s = np.cos(inv[who, 2]), np.sin(inv[who, 2])
+        x = c * xy[:, 0] - s * xy[:, 1] + inv[who, 0]
+        y = s * xy[:, 0] + c * xy[:, 1] + inv[who, 1]
+        return np.column_stack([x, y]) / self.res + self.half
 
-    def sees(idx: np.ndarray, target: np.ndarray, towner: np.ndarray) -> np.ndarray:
+    def sees(self, idx: np.ndarray, target: np.ndarray, towner: np.ndarray) -> np.ndarray:
         """Whether each place idx sees the map-frame point target (owned by towner)."""
         out = np.zeros(len(idx), bool)
         if len(idx) == 0:
             return out
-        a_of = powner[idx]
-        ends_a = np.hstack([cells_in(pts[idx], a_of), cells_in(target, a_of)])
-        ends_b = np.hstack([cells_in(pts[idx], towner), cells_in(target, towner)])
-        keys = a_of * (n + 1) + towner
+        pts, p = self.pl.pts, self.p
+        a_of = self.pl.judge[idx]
+        ends_a = np.hstack([self.cells_in(pts[idx], a_of), self.cells_in(target, a_of)])
+        ends_b = np.hstack([self.cells_in(pts[idx], towner), self.cells_in(target, towner)])
+        keys = a_of * (self.n + 1) + towner
         order = np.argsort(keys, kind="stable")
-        bounds = np.flatnonzero(np.diff(keys[order])) + 1
-        for sel in np.split(order, bounds):
+        for sel in np.split(order, np.flatnonzero(np.diff(keys[order])) + 1):
             a, b = int(a_of[sel[0]]), int(towner[sel[0]])
-            out[sel] = _sight(grids[a].logodds, grids[b].logodds, ends_a[sel], ends_b[sel], prad[idx[sel]],
-                              p.occupied_threshold, p.free_threshold)
+            out[sel] = _sight(self.grids[a].logodds, self.grids[b].logodds, ends_a[sel], ends_b[sel],
+                              self.prad[idx[sel]], p.occupied_threshold, p.free_threshold)
         return out
 
-    failing = (dnear > 1e-6) & ~sees(np.arange(len(pts)), vxy[vnear], vowner[vnear])
-    tree = cKDTree(pts)
-    hosted = host[rc[:, 0], rc[:, 1]]
-    out: list[tuple[int, np.ndarray]] = []
-    # blocks of places and the largest distance to a nearest vertex in each (it only shrinks), so
-    # that the places a new vertex could be nearest to are looked for in the blocks it can reach
-    keys = np.floor((pts - lo) / _BLOCK).astype(np.int64)
-    ids, block = np.unique(keys[:, 0] * (shape[0] + 1) + keys[:, 1], return_inverse=True)
-    block = block.ravel()
-    bmid = lo + (np.column_stack([ids // (shape[0] + 1), ids % (shape[0] + 1)]) + 0.5) * _BLOCK
-    bmax = np.zeros(len(ids))
-    np.maximum.at(bmax, block, dnear)
-    by_block = np.argsort(block, kind="stable")
-    bstart = np.searchsorted(block[by_block], np.arange(len(ids)))
-    bend = np.searchsorted(block[by_block], np.arange(len(ids)), side="right")
+    def taken_by(self, c: int) -> np.ndarray:
+        """The places a vertex at place c would be nearer to than their nearest vertex."""
+        pts = self.pl.pts
+        gap = np.hypot(np.maximum(np.abs(pts[c, 0] - self.bmid[:, 0]) - _BLOCK / 2, 0.0),
+                       np.maximum(np.abs(pts[c, 1] - self.bmid[:, 1]) - _BLOCK / 2, 0.0))
+        reach = np.flatnonzero(gap < self.bmax)
+        counts = self.bend[reach] - self.bstart[reach]
+        sel = self.by_block[np.repeat(self.bstart[reach] - np.cumsum(counts) + counts, counts) + np.arange(counts.sum())]
+        return sel[np.hypot(pts[sel, 0] - pts[c, 0], pts[sel, 1] - pts[c, 1]) < self.dnear[sel]]
 
-    def fix(members: np.ndarray) -> bool:
-        """Add the vertex that helps the failing `members` most; False when none helps."""
-        # candidates: places a location sees, nearer to many members than their nearest vertex
-        near = tree.query_ball_point(pts[members], dnear[members])
-        votes = np.bincount(np.concatenate([np.asarray(q, np.int64) for q in near]), minlength=len(pts))
-        votes[hosted < 0] = 0
+    def candidates(self, members: np.ndarray) -> list[tuple[int, int, np.ndarray, np.ndarray]]:
+        """(gain, place, taken, sees) for the `_TRIES` best-voted hostable places nearer to many of
+        `members` than their nearest vertex; taken: the places it would be nearest to, sees: whether
+        they see it. gain: failing places it fixes net of those it takes from a vertex they see."""
+        pl = self.pl
+        near = self.tree.query_ball_point(pl.pts[members], self.dnear[members])
+        votes = np.bincount(np.concatenate([np.asarray(q, np.int64) for q in near]), minlength=len(pl.pts))
+        votes[pl.host < 0] = 0
         cands = np.flatnonzero(votes)
-        cands = cands[np.lexsort((-depth[rc[cands, 0], rc[cands, 1]], -votes[cands]))[:_TRIES]]
-        # the places each candidate would become the nearest vertex of, all judged in one go
-        sels = []
-        for c in cands.tolist():
-            gap = np.hypot(np.maximum(np.abs(pts[c, 0] - bmid[:, 0]) - _BLOCK / 2, 0.0),
-                           np.maximum(np.abs(pts[c, 1] - bmid[:, 1]) - _BLOCK / 2, 0.0))
-            reach_b = np.flatnonzero(gap < bmax)
-            counts = bend[reach_b] - bstart[reach_b]
-            sel = by_block[np.repeat(bstart[reach_b] - np.cumsum(counts) + counts, counts) + np.arange(counts.sum())]
-            sels.append(sel[np.hypot(pts[sel, 0] - pts[c, 0], pts[sel, 1] - pts[c, 1]) < dnear[sel]])
+        cands = cands[np.lexsort((-pl.depth[cands], -votes[cands]))[:_TRIES]]
+        sels = [self.taken_by(c) for c in cands.tolist()]
         lens = [len(q) for q in sels]
         every = np.concatenate(sels) if sels else np.zeros(0, np.int64)
-        seen = sees(every, np.repeat(pts[cands], lens, axis=0), np.repeat(hosted[cands], lens))
-        best, best_gain, best_sel, best_ok = -1, 0, every, seen
+        seen = self.sees(every, np.repeat(pl.pts[cands], lens, axis=0), np.repeat(pl.host[cands], lens))
+        out = []
         for c, sel, ok in zip(cands.tolist(), sels, np.split(seen, np.cumsum(lens)[:-1])):
             ok = ok | (sel == c)
-            gain = int(np.sum(failing[sel] & ok)) - int(np.sum(~failing[sel] & ~ok))
-            if gain > best_gain:
-                best, best_gain, best_sel, best_ok = c, gain, sel, ok
-        if best < 0:
-            failing[members] = False  # nothing a vertex could do here helps
+            gain = int(np.sum(self.failing[sel] & ok)) - int(np.sum(~self.failing[sel] & ~ok))
+            out.append((gain, c, sel, ok))
+        return out
+
+    def add(self, c: int, sel: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Put a vertex at place c, nearest to `sel` (whether they see it: `ok`); returns what it changed."""
+        undo = (self.dnear[sel].copy(), self.failing[sel].copy())
+        self.out.append((int(self.pl.host[c]), self.pl.pts[c].copy()))
+        self.dnear[sel] = np.hypot(self.pl.pts[sel, 0] - self.pl.pts[c, 0], self.pl.pts[sel, 1] - self.pl.pts[c, 1])
+        self.failing[sel] = ~ok
+        return undo
+
+    def remove(self, sel: np.ndarray, undo: tuple[np.ndarray, np.ndarray]) -> None:
+        """Take back the last `add`."""
+        self.out.pop()
+        self.dnear[sel], self.failing[sel] = undo
+
+    def fix(self, members: np.ndarray) -> bool:
+        """Add the vertex (or pair) that helps the failing `members` most; False when none helps."""
+        cands = self.candidates(members)
+        best = max(cands, key=lambda q: q[0], default=None)  # the first of equals, as the candidates are ranked
+        if best is not None and best[0] > 0:
+            self.add(*best[1:])
+            return True
+        if self.pair(cands):
+            return True
+        self.failing[members] = False  # nothing a vertex could do here helps
+        return False
+
+    def pair(self, cands: list) -> bool:
+        """A vertex that fixes failing places but takes others it hides from (across a thin wall),
+        with a second vertex nearer to those; added when the two together gain."""
+        best, best_gain = None, 1  # two vertices must gain as much as two single ones at the least
+        for gain, c, sel, ok in cands[:_PAIR_TRIES]:
+            fixed = int(np.sum(self.failing[sel] & ok))
+            broken = sel[~self.failing[sel] & ~ok]
+            if fixed == 0 or len(broken) == 0:
+                continue
+            undo = self.add(c, sel, ok)
+            second = max(self.candidates(broken), key=lambda q: q[0], default=None)
+            if second is not None and gain + second[0] > best_gain:
+                best, best_gain = ((c, sel, ok), second[1:]), gain + second[0]
+            self.remove(sel, undo)
+        if best is None:
             return False
-        out.append((int(hosted[best]), pts[best].copy()))
-        dnear[best_sel] = np.hypot(pts[best_sel, 0] - pts[best, 0], pts[best_sel, 1] - pts[best, 1])
-        failing[best_sel] = ~best_ok
+        self.add(*best[0])
+        self.add(*best[1])
         return True
 
-    grid_fail = np.zeros(shape, bool)
-    while failing.any():
-        # clusters of failing places, largest first; each is worked on until it is fixed or left
-        grid_fail[:] = False
-        grid_fail[rc[failing, 0], rc[failing, 1]] = True
-        labels = ndimage.label(grid_fail, structure=np.ones((3, 3), bool))[0][rc[:, 0], rc[:, 1]]
-        todo = np.flatnonzero(failing)
-        todo = todo[np.argsort(labels[todo], kind="stable")]
-        groups = np.split(todo, np.flatnonzero(np.diff(labels[todo])) + 1)
-        for cluster in sorted(groups, key=len, reverse=True):
-            while True:
-                members = cluster[failing[cluster]]
-                if len(members) == 0 or not fix(members):
-                    break
-    return out
+    def run(self) -> list[tuple[int, np.ndarray]]:
+        from scipy import ndimage
+
+        pl = self.pl
+        grid_fail = np.zeros(pl.shape, bool)
+        while self.failing.any():
+            # clusters of failing places, largest first; each is worked on until it is fixed or left
+            grid_fail[:] = False
+            grid_fail[pl.rc[self.failing, 0], pl.rc[self.failing, 1]] = True
+            labels = ndimage.label(grid_fail, structure=np.ones((3, 3), bool))[0][pl.rc[:, 0], pl.rc[:, 1]]
+            todo = np.flatnonzero(self.failing)
+            todo = todo[np.argsort(labels[todo], kind="stable")]
+            groups = np.split(todo, np.flatnonzero(np.diff(labels[todo])) + 1)
+            for cluster in sorted(groups, key=len, reverse=True):
+                while True:
+                    members = cluster[self.failing[cluster]]
+                    if len(members) == 0 or not self.fix(members):
+                        break
+        return self.out
 
 
 @numba.njit(cache=True, nogil=True)
@@ -366,12 +457,13 @@ def build_graph(poses: np.ndarray, times: Sequence[float], grids: Sequence[Local
         if segment_free(poses[a, :2], poses[b, :2], (a, b), poses, grids, radius, p):
             edges.append((a, b))
             attrs.append(_transform_attr(poses[a], poses[b]))
+    seen_of = functools.cache(lambda i: observed_field(grids[i], p))
     sats = [(i, transform(poses[i], np.asarray(xy)[None])[0]) for i, _, xy in bridges]
-    sats += satellites(poses, grids, field_of, p)
+    sats += satellites(poses, grids, field_of, p, seen_of)
     if p.satellite_sight and p.satellite_spacing > 0:
         seen = np.vstack([poses[:, :2], np.array([s for _, s in sats]).reshape(-1, 2)])
         owner = np.r_[np.arange(n), np.array([i for i, _ in sats], np.int64)]
-        sats += sight_vertices(seen, owner, poses, grids, field_of, p)
+        sats += sight_vertices(seen, owner, poses, grids, field_of, p, seen_of)
     for k, (i, xy) in enumerate(sats):
         here = np.array([xy[0], xy[1], poses[i, 2]])
         edges.append((i, n + k))
@@ -384,7 +476,10 @@ def build_graph(poses: np.ndarray, times: Sequence[float], grids: Sequence[Local
         for j in np.flatnonzero(dj <= p.edge_length).tolist():
             if j == i or (k < len(bridges) and j == bridges[k][1]):
                 continue
-            if chain[i, j] <= p.edge_chain * dj[j] + 2.0 and segment_free(xy, poses[j, :2], (i, j), poses, grids, strict, p):
+            # a free-space vertex was seen from its owner alone: the way to another location keeps
+            # the robot's whole width over cells one of the two grids observed free
+            if chain[i, j] <= p.edge_chain * dj[j] + 2.0 and segment_free(xy, poses[j, :2], (i, j), poses, grids, strict, p) \
+                    and corridor_seen(xy, poses[j, :2], (i, j), poses, grids, strict, p):
                 edges.append((j, n + k))
                 attrs.append(_transform_attr(poses[j], here))
     extra, extra_edges = trail_vertices(n + len(sats), edges, trails or {}, poses, grids, tolerant, p)
