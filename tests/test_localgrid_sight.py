@@ -8,7 +8,8 @@ from topoeval.mappers.localgrid.grid import LocalGrid
 from topoeval.mappers.localgrid.mapper import LocalGridParams
 from topoeval.mappers.localgrid.matching import distance_field
 from topoeval.mappers.localgrid import topology
-from topoeval.mappers.localgrid.topology import build_graph, corridor_seen, observed_field, sight_vertices
+from topoeval.mappers.localgrid.topology import (blocked_elsewhere, build_graph, corridor_seen, observed_field,
+                                                  sight_vertices)
 
 RES = 0.05
 STEP = 0.25  # the lattice of places tested (topology._TAKEN_CELL)
@@ -190,6 +191,25 @@ def test_an_edge_over_unobserved_cells_within_the_robot_radius_is_refused():
     g2.logodds[np.abs(yy) < 0.1] = -0.8
     assert corridor_seen(a, b, (1, 0), np.vstack([poses, poses]), [g, g2], p.robot_radius, p)
     assert not corridor_seen(a, b, (1,), np.vstack([poses, poses]), [g, g2], p.robot_radius, p)
+
+
+def test_an_obstacle_another_location_saw_blocks_the_edge():
+    """Two grids saw a corridor empty; a third, 2 m away (another visit), holds a 10 cm post on
+    the segment between them. blocked_elsewhere refuses it; with the post 0.3 m off the segment
+    (beyond the robot's 0.18 m), or seen by a grid the segment leaves, the segment stands."""
+    p = LocalGridParams()
+    poses = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [1.0, 2.0, 0.5]])
+    post = {"on": lambda x, y: np.hypot(x - 1.0, y) < 0.05, "off": lambda x, y: np.hypot(x - 1.0, y - 0.3) < 0.05}
+    empty = lambda x, y: np.zeros(np.shape(x), bool)  # noqa: E731
+    for where, blocked in (("on", True), ("off", False)):
+        grids = [grid_of(empty, q, 120) for q in poses[:2]] + [grid_of(post[where], poses[2], 120)]
+        assert blocked_elsewhere(poses[0, :2], poses[1, :2], poses, grids, p.robot_radius, p) == blocked
+        assert blocked_elsewhere(poses[0, :2], poses[1, :2], poses[:2], grids[:2], p.robot_radius, p) is False
+    # a grid that holds the post but not the whole segment (its end 3.5 m out, the grid 3 m) is not asked
+    far = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [1.0, 2.0, 0.5], [-1.5, 0.0, 0.0]])
+    grids = [grid_of(empty, q, 120) for q in far[:3]] + [grid_of(post["on"], far[3], 120)]
+    assert (grids[3].logodds > p.occupied_threshold).any()
+    assert blocked_elsewhere(far[0, :2], far[1, :2], far, grids, p.robot_radius, p) is False
 
 
 def test_no_locations_or_vertices():

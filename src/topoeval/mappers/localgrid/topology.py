@@ -8,7 +8,10 @@ free space lies farther than `satellite_spacing` from every vertex (a room's far
 side of a table), a vertex is placed there, owned by the location whose grid saw it: it shares
 that location's anchor time and pose, and joins it and nearby locations by the same test. Where
 free space's nearest vertex is out of sight (behind a wall or a corner), vertices are added until
-it sees one (`sight_vertices`).
+it sees one (`sight_vertices`). Such vertices stand only where their owner saw the way to them
+free for the robot's whole width, not only along a ray (`observed_field`); their edges to other
+locations likewise (`corridor_seen`), and none crosses an obstacle that another location's grid
+holds (`blocked_elsewhere`: a door closed or an object moved on another visit).
 """
 
 from __future__ import annotations
@@ -58,6 +61,27 @@ def corridor_seen(xy0: np.ndarray, xy1: np.ndarray, owners: Sequence[int], poses
         ends = transform(inverse(poses[i]), np.array([xy0, xy1])) / g.resolution + g.n / 2.0
         if not segment_check(g.logodds, ends[0, 0], ends[0, 1], ends[1, 0], ends[1, 1], radius / g.resolution,
                              level, p.free_threshold)[0]:
+            return True
+    return False
+
+
+def blocked_elsewhere(xy0: np.ndarray, xy1: np.ndarray, poses: np.ndarray, grids: Sequence[LocalGrid], radius: float,
+                      p) -> bool:
+    """Some location's grid that holds the whole segment (with `radius` around it) has an occupied
+    cell within `radius` (m) of it: an obstacle one grid saw is one, whenever it was seen."""
+    g0 = grids[0]
+    half = g0.n / 2.0
+    margin = radius / g0.resolution + 1.0
+    ends = np.array([xy0, xy1])
+    dx = ends[None, :, 0] - poses[:, None, 0]
+    dy = ends[None, :, 1] - poses[:, None, 1]
+    c, s_ = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+    u = (c * dx + s_ * dy) / g0.resolution + half
+    v = (-s_ * dx + c * dy) / g0.resolution + half
+    inside = ((u >= margin) & (u < g0.n - margin) & (v >= margin) & (v < g0.n - margin)).all(axis=1)
+    for i in np.flatnonzero(inside).tolist():
+        if segment_check(grids[i].logodds, u[i, 0], v[i, 0], u[i, 1], v[i, 1], radius / g0.resolution,
+                         p.occupied_threshold, p.free_threshold)[0]:
             return True
     return False
 
@@ -477,9 +501,11 @@ def build_graph(poses: np.ndarray, times: Sequence[float], grids: Sequence[Local
             if j == i or (k < len(bridges) and j == bridges[k][1]):
                 continue
             # a free-space vertex was seen from its owner alone: the way to another location keeps
-            # the robot's whole width over cells one of the two grids observed free
+            # the robot's whole width over cells one of the two grids observed free, and no grid
+            # that holds it (another visit's) saw an obstacle on it
             if chain[i, j] <= p.edge_chain * dj[j] + 2.0 and segment_free(xy, poses[j, :2], (i, j), poses, grids, strict, p) \
-                    and corridor_seen(xy, poses[j, :2], (i, j), poses, grids, strict, p):
+                    and corridor_seen(xy, poses[j, :2], (i, j), poses, grids, strict, p) \
+                    and not blocked_elsewhere(xy, poses[j, :2], poses, grids, strict, p):
                 edges.append((j, n + k))
                 attrs.append(_transform_attr(poses[j], here))
     extra, extra_edges = trail_vertices(n + len(sats), edges, trails or {}, poses, grids, tolerant, p)
