@@ -693,7 +693,7 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
         ws = (np.zeros(n, np.int64), np.zeros(n, np.int64), np.full(n, np.inf), np.full(n, -1, np.int64),
               np.zeros(n, np.bool_), np.full(n, -1.0), np.full(n, -1, np.int64), np.empty(n, np.int64),
               np.empty(n, np.int64), np.empty(n, np.bool_), np.empty(n, np.int64), np.empty(n, np.bool_),
-              np.empty(n, np.int64), np.empty(n, np.bool_))
+              np.empty(n, np.int64), np.empty(n, np.bool_), np.full(n, -1, np.int64))
         hk = np.empty(max(room, 1), np.float64)
         hv = np.empty(max(room, 1), np.int64)
         q = 0
@@ -717,11 +717,12 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
     scratch ws and heap (hk, hv). Returns the length, or -1 when the heap ran out of room.
 
     Scan tags are unique to the search (8 q + 1.. in stamp, 32 q + 1.. in stamp2), so stamps need
-    no reset; dist, pred, done and hc are reset for the corners whose bound the search cached
-    (every corner it gave a distance), gfirst for its goal ways. No array is reassigned here (that
+    no reset; dist, pred, done, hc and pos (each corner's place in the heap, which holds a corner
+    at most once) are reset for the corners whose bound the search cached (every corner it gave a
+    distance), gfirst for its goal ways. No array is reassigned here (that
     cost reference counting in the inner loop: twice as slow), and it is inlined into the chunk's
     loop, where the scratch arrays are allocated (as a call it ran 5-10% slower)."""
-    stamp, stamp2, dist, pred, done, hc, gfirst, touched, bs, bss, bg, bgs, bx, bxs = ws
+    stamp, stamp2, dist, pred, done, hc, gfirst, touched, bs, bss, bg, bgs, bx, bxs, pos = ws
     n = corners.shape[0]
     nl = lm.shape[1]
     if not segment_blocked_fast(blocked, clear, sx, sy, gx, gy):
@@ -822,11 +823,11 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
                 if size == room:
                     best = -1.0
                     break
-                size = _heap_push(hk, hv, size, f, c)
+                size = _heap_set(hk, hv, pos, size, f, c)
                 top = hk[0]
         if size == 0 or best < 0.0:
             break
-        f, c, size = _heap_pop(hk, hv, size)
+        f, c, size = _heap_take(hk, hv, pos, size)
         if f >= best:
             break
         if done[c]:
@@ -858,26 +859,80 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
             if done[nb]:
                 continue
             nd = dc + weights[e]
-            if nd < dist[nb]:
-                bx, by = corners[nb, 0], corners[nb, 1]
-                if _taut(qc, ix, iy, bx - cx, by - cy):
-                    if hc[nb] < 0.0:
-                        touched[nt] = nb
-                        nt += 1
-                    h = _bound(lm, dg, hc, nb, gx, gy, bx, by)
-                    if h < np.inf:
-                        dist[nb] = nd
-                        pred[nb] = c
-                        size = _heap_push(hk, hv, size, nd + h, nb)
+            ox = corners[nb, 0] - cx
+            oy = corners[nb, 1] - cy
+            if nd < dist[nb] and _taut(qc, ix, iy, ox, oy):
+                if hc[nb] < 0.0:
+                    touched[nt] = nb
+                    nt += 1
+                h = _bound(lm, dg, hc, nb, gx, gy, cx + ox, cy + oy)
+                if h < np.inf:
+                    dist[nb] = nd
+                    pred[nb] = c
+                    size = _heap_set(hk, hv, pos, size, nd + h, nb)
     for j in range(nt):  # leave the scratch as it was found
         c = touched[j]
         dist[c] = np.inf
         pred[c] = -1
         done[c] = False
         hc[c] = -1.0
+        pos[c] = -1
     for j in range(ng):
         gfirst[gnext[j]] = -1
     return best
+
+
+# --- the pair searches' heap: each corner in it at most once, at pos[corner] (-1 when not in it), so
+# that a shorter way to a corner lowers its key instead of adding an entry that must be popped too
+@njit(cache=True, inline="always")
+def _heap_set(hk, hv, pos, size, key, val):
+    """Put val in the heap with `key`, or lower its key to `key` if it is there. Returns the size."""
+    i = pos[val]
+    if i < 0:
+        i = size
+        size += 1
+    while i > 0:
+        p = (i - 1) >> 1
+        if hk[p] <= key:
+            break
+        hk[i] = hk[p]
+        hv[i] = hv[p]
+        pos[hv[i]] = i
+        i = p
+    hk[i] = key
+    hv[i] = val
+    pos[val] = i
+    return size
+
+
+@njit(cache=True, inline="always")
+def _heap_take(hk, hv, pos, size):
+    """Remove the smallest key: returns (key, val, size)."""
+    key = hk[0]
+    val = hv[0]
+    pos[val] = -1
+    size -= 1
+    if size > 0:
+        k = hk[size]
+        v = hv[size]
+        i = 0
+        while True:
+            l = 2 * i + 1
+            if l >= size:
+                break
+            m = l
+            if l + 1 < size and hk[l + 1] < hk[l]:
+                m = l + 1
+            if k <= hk[m]:
+                break
+            hk[i] = hk[m]
+            hv[i] = hv[m]
+            pos[hv[i]] = i
+            i = m
+        hk[i] = k
+        hv[i] = v
+        pos[v] = i
+    return key, val, size
 
 
 @njit(cache=True, parallel=True)
