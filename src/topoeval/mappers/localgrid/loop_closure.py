@@ -7,6 +7,16 @@ the window the drift allows, then Gauss-Newton from each peak and from the pose 
 predicts), and the best pose is accepted only when it covers enough of the points, puts almost
 none in space the candidate saw free, has no rival pose in the window that fits as well, and
 puts almost none of the candidate's obstacles in space the current grid saw free.
+
+The current grid holds scans integrated over many metres of tracking, so its walls are smeared
+by the tracker's drift; judged by it, a right match puts smeared wall in the target's free
+space. So a match is also judged on sharper evidence where there is enough of it: the scans the
+robot made at the current location (`recent_grid`), each with the pose its own match against
+this location's grid gave, so their errors do not add up. Their points are refined from the
+match found on the whole grid (the search, and the test for rivals, stay on the grid: more
+points, more context), and the match is consistent when the grid or these scans show no
+contradiction either way (the grid may be smeared; a few scans may see a door the target saw
+closed). The pose is that of the evidence that passed.
 """
 
 from __future__ import annotations
@@ -15,12 +25,31 @@ import math
 
 import numpy as np
 
+from ..._raster import integrate_rays
 from .grid import LocalGrid, polar_descriptor
 from .matching import match_covariance, refine, search, stats
 from .pose_graph import compose, inverse, transform, wrap
 
 RINGS, SECTORS = 10, 60
 _NO_PRIOR = np.zeros(3)
+_NO_STAMP = np.zeros((0, 0))
+_MIN_POINTS = 30          # fewer obstacle points than this are too little to match or judge
+_MISS = -0.4              # log-odds one ray's pass takes off a cell (as the mapper integrates)
+
+
+def recent_grid(n: int, resolution: float, frames, foot_radius: float) -> LocalGrid:
+    """An n x n grid of only `frames`: (rel, ends, is_hit, is_ray) each, the robot's pose in the
+    grid's frame and its rays (robot frame), integrated as the mapper integrates a frame;
+    `foot_radius` metres around each pose are free."""
+    g = LocalGrid(n, resolution)
+    mark = np.full((n, n), -1, np.int32)
+    for k, (rel, ends, is_hit, is_ray) in enumerate(frames):
+        cells = g.to_cells(transform(np.asarray(rel, np.float64), ends))
+        o = g.to_cells(np.asarray(rel, np.float64)[None, :2])[0]
+        integrate_rays(g.logodds, mark, np.int32(k), float(o[0]), float(o[1]), np.ascontiguousarray(cells), is_hit,
+                       is_ray, 0.85, _MISS, -2.0, 3.5, foot_radius / resolution, _NO_STAMP, 0.0)
+        g.version += 1
+    return g
 
 
 def descriptor(grid: LocalGrid, pose: np.ndarray, occupied: float, radius: float) -> np.ndarray:
@@ -48,25 +77,49 @@ def best_rotation(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     return float(corr[k] / math.sqrt(na * nb)), float(wrap(-k * 2 * math.pi / a.shape[1]))
 
 
+def _points(grid: LocalGrid, rel: np.ndarray, p) -> np.ndarray:
+    """(K, 2) the grid's obstacle points within 0.8 of its radius of the robot, in the robot's frame."""
+    src = transform(inverse(rel), grid.obstacle_points(p.occupied_threshold, p.match_spacing))
+    return src[np.hypot(src[:, 0], src[:, 1]) < p.grid_radius * 0.8]
+
+
+def _back(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGrid, pose: np.ndarray, p,
+          free: float) -> float:
+    """The share of the target's obstacles near the robot (moved by `pose`, the robot in the
+    target's frame) that land in space the current grid saw free (log-odds below `free`)."""
+    back = transform(compose(rel, inverse(pose)), tgt.obstacle_points(p.occupied_threshold, p.match_spacing))
+    back = back[np.hypot(back[:, 0] - rel[0], back[:, 1] - rel[1]) < p.grid_radius * 0.8]
+    if not len(back):
+        return 0.0
+    seen_b, _, bad_b = stats(cur.logodds, cur_field, back, np.zeros(3), p.resolution, 0.1, p.occupied_threshold, free)
+    return bad_b / seen_b if seen_b else 0.0
+
+
 def measure(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGrid, tgt_field: np.ndarray,
-            center: np.ndarray, gate: float, yaw_gate: float, p) -> dict | None:
+            center: np.ndarray, gate: float, yaw_gate: float, p, sharp: tuple | None = None) -> dict | None:
     """The best pose of the robot in the target grid's frame, and what verification judges it by;
     None when the current grid holds too little to match.
 
     rel: the robot's pose in the current grid's frame; center: where the map puts the robot in the
-    target's frame; gate, yaw_gate: the search window (m, rad); p: the mapper's parameters.
-    Returns {pose, cov, overlap, inliers, contradiction, back, rival, outside}: the pose and its
-    covariance from the match's cost surface (`match_covariance`, the other fits its rivals; None
-    unless `match_cov`);
+    target's frame; gate, yaw_gate: the search window (m, rad); p: the mapper's parameters;
+    sharp: (grid, field) of the scans made at the current location (`recent_grid`, same frame
+    as `cur`), or None.
+    Returns {pose, cov, overlap, inliers, contradiction, back, rival, outside, recent}: the
+    pose and its covariance from the match's cost surface (`match_covariance`, the other fits its
+    rivals; None unless `match_cov`);
     shares of the points on observed cells, of those on obstacles, in space seen free; the share
     of the target's obstacles in space the current grid saw free; the best rival pose's fit
     relative to the best (0 when none is far enough to be a rival); whether the pose left the window.
+    recent: None, or where `sharp` holds at least 30 points, the same judged on them, refined
+    from the pose to where they fit best: {overlap, inliers} (the lesser of the grid's and
+    theirs), {contradiction, back} (theirs; a cell one of their rays crossed counts as seen
+    free: they are few), `pose` (where they fit) and `moved`, whether the refinement went as far
+    as a rival would be (then the two do not agree).
     """
     radius = p.grid_radius * 0.8
     # what the current grid holds around the robot, in the robot's frame
-    src = transform(inverse(rel), cur.obstacle_points(p.occupied_threshold, p.match_spacing))
-    src = src[np.hypot(src[:, 0], src[:, 1]) < radius]
-    if len(src) < 30:
+    src = _points(cur, rel, p)
+    if len(src) < _MIN_POINTS:
         return None
     if len(src) > 800:
         src = src[np.linspace(0, len(src) - 1, 800).astype(int)]
@@ -95,36 +148,57 @@ def measure(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGr
             if seen2 >= p.loop_min_overlap * n:
                 share = max(share, (inl2 / seen2) / max(inl / max(seen, 1), 1e-9))
             rival = max(rival, share)
+    overlap, inliers = seen / n, inl / max(seen, 1)
+    recent = None
+    pts = _points(sharp[0], rel, p) if sharp is not None else src[:0]
+    if len(pts) >= _MIN_POINTS:
+        # the recent scans where they fit best near the grid's match (which the smear may have
+        # pulled a little), judged there
+        judged, _, _ = refine(tgt_field, pts, pose, p.resolution, 0.25, 15, _NO_PRIOR)
+        seen_s, inl_s, bad_s = stats(tgt.logodds, tgt_field, pts, judged, p.resolution, 0.1, p.occupied_threshold,
+                                     p.free_threshold)
+        recent = {"overlap": min(overlap, seen_s / len(pts)), "inliers": min(inliers, inl_s / max(seen_s, 1)),
+                  "contradiction": bad_s / max(seen_s, 1), "back": _back(*sharp, rel, tgt, judged, p, 0.5 * _MISS),
+                  "pose": np.array([judged[0], judged[1], wrap(judged[2])]),
+                  "moved": bool(math.hypot(judged[0] - pose[0], judged[1] - pose[1]) > 0.4
+                                or abs(wrap(judged[2] - pose[2])) > math.radians(8))}
     # the other way round: the target's obstacles must not fall where the current grid saw free space
-    back = transform(compose(rel, inverse(pose)), tgt.obstacle_points(p.occupied_threshold, p.match_spacing))
-    back = back[np.hypot(back[:, 0] - rel[0], back[:, 1] - rel[1]) < radius]
-    back_bad = 0.0
-    if len(back):
-        seen_b, _, bad_b = stats(cur.logodds, cur_field, back, np.zeros(3), p.resolution, 0.1, p.occupied_threshold,
-                                 p.free_threshold)
-        back_bad = bad_b / seen_b if seen_b else 0.0
+    back_bad = _back(cur, cur_field, rel, tgt, pose, p, p.free_threshold)
     pose = pose.copy()
     pose[2] = wrap(pose[2])
     cov = (match_covariance(tgt_field, src, pose, p.resolution, 3 * p.resolution, [s[3] for s in scored[1:]])
            if p.match_cov else None)
     outside = bool(math.hypot(pose[0] - center[0], pose[1] - center[1]) > gate + 0.2
                    or abs(wrap(pose[2] - center[2])) > yaw_gate + 0.05)
-    return {"pose": pose, "cov": cov, "overlap": seen / n, "inliers": inl / max(seen, 1), "contradiction": bad / max(seen, 1),
-            "back": back_bad, "rival": rival, "outside": outside}
+    return {"pose": pose, "cov": cov, "overlap": overlap, "inliers": inliers, "contradiction": bad / max(seen, 1),
+            "back": back_bad, "rival": rival, "outside": outside, "recent": recent}
+
+
+def _consistent(m: dict, p) -> bool:
+    """Enough overlap and inliers, almost no contradiction either way. The other way round is
+    allowed twice the contradiction: furniture seen from another place often looks different (a
+    table's legs from afar, its top from near)."""
+    return bool(m["overlap"] >= p.loop_min_overlap and m["inliers"] >= p.loop_min_inliers
+                and m["contradiction"] <= p.loop_max_contradiction and m["back"] <= 2 * p.loop_max_contradiction)
 
 
 def accepted(m: dict | None, p) -> bool:
-    """Whether a measured match passes verification (see `measure`). The other way round is
-    allowed twice the contradiction: furniture seen from another place often looks different (a
-    table's legs from afar, its top from near)."""
-    return bool(m is not None and not m["outside"] and m["overlap"] >= p.loop_min_overlap
-                and m["inliers"] >= p.loop_min_inliers and m["contradiction"] <= p.loop_max_contradiction
-                and m["back"] <= 2 * p.loop_max_contradiction and m["rival"] < p.loop_ambiguity)
+    """Whether a measured match passes verification (see `measure`): inside the window, no rival,
+    and consistent as the grid sees it or as the recent scans see it (where the refinement on
+    them stayed as near the pose as a rival may come)."""
+    if m is None or m["outside"] or m["rival"] >= p.loop_ambiguity:
+        return False
+    recent = m.get("recent")
+    return _consistent(m, p) or (recent is not None and not recent["moved"] and _consistent(recent, p))
 
 
 def verify(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGrid, tgt_field: np.ndarray,
-           center: np.ndarray, gate: float, yaw_gate: float, p) -> tuple[np.ndarray, np.ndarray] | None:
+           center: np.ndarray, gate: float, yaw_gate: float, p,
+           sharp: tuple | None = None) -> tuple[np.ndarray, np.ndarray] | None:
     """The robot's pose in the target grid's frame and its covariance when the current grid
-    matches it uniquely, else None."""
-    m = measure(cur, cur_field, rel, tgt, tgt_field, center, gate, yaw_gate, p)
-    return (m["pose"], m["cov"]) if accepted(m, p) else None
+    matches it uniquely, else None (`sharp` as in `measure`)."""
+    m = measure(cur, cur_field, rel, tgt, tgt_field, center, gate, yaw_gate, p, sharp)
+    if not accepted(m, p):
+        return None
+    # the pose of the evidence that passed: the recent scans' where the smeared grid did not
+    return (m["pose"] if _consistent(m, p) else m["recent"]["pose"]), m["cov"]
