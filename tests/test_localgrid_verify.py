@@ -149,7 +149,9 @@ def test_a_wall_where_the_recent_scan_saw_through_is_refused():
     assert not accepted(m, P)
 
 
-def test_verify_gives_the_pose_of_the_evidence_that_passed():
+def test_verify_keeps_the_grid_s_pose():
+    """Accepted on the recent scan's evidence, the pose is still the grid's match (many more
+    points, and the context a few scans lack)."""
     from topoeval.mappers.localgrid.loop_closure import verify
 
     rel = np.zeros(3)
@@ -157,8 +159,5 @@ def test_verify_gives_the_pose_of_the_evidence_that_passed():
     sharp = _grid([(_walls(), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), math.pi)])
     m = _measure(target, sharp)
     found = verify(*_smeared(), rel, *target, rel.copy(), 0.5, 0.1, P, sharp)
-    assert found is not None and np.allclose(found[0], m["recent"]["pose"]) and found[1] is None
-    # a sharp grid of its own passes on the grid's evidence, and keeps the grid's pose
-    g = _target()
-    m = measure(*g, rel, *target, rel.copy(), 0.5, 0.1, P, sharp)
-    assert np.allclose(verify(*g, rel, *target, rel.copy(), 0.5, 0.1, P, sharp)[0], m["pose"])
+    assert found is not None and np.allclose(found[0], m["pose"]) and found[1] is None
+    assert verify(*_smeared(), rel, *target, rel.copy(), 0.5, 0.1, P, None) is None

@@ -16,7 +16,8 @@ this location's grid gave, so their errors do not add up. Their points are refin
 match found on the whole grid (the search, and the test for rivals, stay on the grid: more
 points, more context), and the match is consistent when the grid or these scans show no
 contradiction either way (the grid may be smeared; a few scans may see a door the target saw
-closed). The pose is that of the evidence that passed.
+closed). The pose stays the grid's match: a few scans, refined without the grid's context, may
+turn it (by 0.05-0.09 rad on the real logs).
 """
 
 from __future__ import annotations
@@ -113,8 +114,8 @@ def measure(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGr
     recent: None, or where `sharp` holds at least 30 points, the same judged on them, refined
     from the pose to where they fit best: {overlap, inliers} (the lesser of the grid's and
     theirs), {contradiction, back} (theirs; a cell one of their rays crossed counts as seen
-    free: they are few), `pose` (where they fit) and `moved`, whether the refinement went as far
-    as a rival would be (then the two do not agree).
+    free: they are few), and `moved`, whether the refinement went as far as a rival would be
+    (then the two do not agree).
     """
     radius = p.grid_radius * 0.8
     # what the current grid holds around the robot, in the robot's frame
@@ -159,7 +160,6 @@ def measure(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGr
                                      p.free_threshold)
         recent = {"overlap": min(overlap, seen_s / len(pts)), "inliers": min(inliers, inl_s / max(seen_s, 1)),
                   "contradiction": bad_s / max(seen_s, 1), "back": _back(*sharp, rel, tgt, judged, p, 0.5 * _MISS),
-                  "pose": np.array([judged[0], judged[1], wrap(judged[2])]),
                   "moved": bool(math.hypot(judged[0] - pose[0], judged[1] - pose[1]) > 0.4
                                 or abs(wrap(judged[2] - pose[2])) > math.radians(8))}
     # the other way round: the target's obstacles must not fall where the current grid saw free space
@@ -198,7 +198,4 @@ def verify(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGri
     """The robot's pose in the target grid's frame and its covariance when the current grid
     matches it uniquely, else None (`sharp` as in `measure`)."""
     m = measure(cur, cur_field, rel, tgt, tgt_field, center, gate, yaw_gate, p, sharp)
-    if not accepted(m, p):
-        return None
-    # the pose of the evidence that passed: the recent scans' where the smeared grid did not
-    return (m["pose"] if _consistent(m, p) else m["recent"]["pose"]), m["cov"]
+    return (m["pose"], m["cov"]) if accepted(m, p) else None
