@@ -137,7 +137,8 @@ def _runs(blocked):
 def scan_index(blocked: np.ndarray, corners: np.ndarray) -> tuple:
     """What the scans read: blocked runs along the columns and along the rows, the corners on
     each lattice column (sorted by y) and each lattice row (sorted by x) as CSR, and for each
-    lattice line and position along it the first of the line's corners at or after it."""
+    lattice line and position along it the first of the line's corners at or after it, and the
+    blocked cells' summed-area table."""
     h, w = blocked.shape
     nbc, frc = _runs(blocked)
     nbr, frr = _runs(np.ascontiguousarray(blocked.T))
@@ -147,9 +148,11 @@ def scan_index(blocked: np.ndarray, corners: np.ndarray) -> tuple:
     by_row = np.lexsort((x, y))
     cptr = np.searchsorted(x[by_col], np.arange(w + 2)).astype(np.int64)
     rptr = np.searchsorted(y[by_row], np.arange(h + 2)).astype(np.int64)
+    sat = np.zeros((h + 1, w + 1), np.int32)  # blocked cells in rows < r and columns < c
+    np.cumsum(np.cumsum(blocked != 0, axis=0, dtype=np.int32), axis=1, out=sat[1:, 1:])
     return (nbc, frc, cptr, np.ascontiguousarray(y[by_col]), by_col.astype(np.int64),
             nbr, frr, rptr, np.ascontiguousarray(x[by_row]), by_row.astype(np.int64),
-            _first_at(x, y, cptr, w, h), _first_at(y, x, rptr, h, w))
+            _first_at(x, y, cptr, w, h), _first_at(y, x, rptr, h, w), sat)
 
 
 def _first_at(line, pos, ptr, n_lines, n_pos):
@@ -237,6 +240,16 @@ def _run_end(fr, s, r, cap):
 
 
 @njit(cache=True, inline="always")
+def _free_box(sat, o, a0, a1, s0, s1):
+    """Are the cells a0..a1 across and s0..s1 along the strips (grid indices, inclusive) all free?"""
+    if o < 2:  # strips are columns, across are rows
+        n = sat[a1 + 1, s1 + 1] - sat[a0, s1 + 1] - sat[a1 + 1, s0] + sat[a0, s0]
+    else:
+        n = sat[s1 + 1, a1 + 1] - sat[s0, a1 + 1] - sat[s1 + 1, a0] + sat[s0, a0]
+    return n == 0
+
+
+@njit(cache=True, inline="always")
 def _slope(da, db):
     """Slope of the direction (da, db) with da >= 0; +-inf straight across."""
     if da > 0.0:
@@ -289,9 +302,11 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
     else:
         nb, fr, ptr, bval, ids, first = idx[5], idx[6], idx[7], idx[8], idx[9], idx[11]
     n_pos = first.shape[0] - 2
+    sat = idx[12]
     if lo0 > hi0:
         return n_out
     n_strips = nb.shape[1]
+    n_across = nb.shape[0] - 1
     # the intervals in view: rows h, h + 1 of iv (low and high slopes) for this strip, rows g, g + 1
     # for the strip before; one buffer, never swapped, since reassigning arrays in the loop costs
     # reference counting
@@ -306,60 +321,92 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
     ko = 1  # intervals before the last strip (rows g, g + 1 after the strip)
     c = int(math.floor(pa))
     x0 = pa
+    step = 2  # strips to try to jump at once
+    retry = c  # the first strip to try a jump at again
     while k > 0:
         s = _strip(o, c)
         if s < 0 or s >= n_strips:
             break  # outside the grid: all blocked
-        # the strip of cells c, from x0 to c + 1: each run of blocked cells shadows a cone beyond it
-        x1 = c + 1.0
-        d0 = x0 - pa
-        d1 = x1 - pa
-        nk = 0
-        for i in range(k):
-            l = iv[h, i]
-            u = iv[h + 1, i]
-            r = int(math.floor(pb + min(l * d0, l * d1))) - 1
-            r1 = int(math.floor(pb + max(u * d0, u * d1))) + 1
-            cur = l
-            while cur <= u:
-                r = _next_blocked(nb, s, r)
-                if r > r1:
-                    break
-                r0 = float(r)
-                r = _run_end(fr, s, r, r1 + 1)
-                top = float(r)
-                # the open rectangle [x0, x1] x [r0, top] is blocked: it shadows the open cone (a, b)
-                if d0 == 0.0 and r0 < pb < top:  # p on its near side: every direction
-                    a = -_INF
-                    b = _INF
-                else:  # the extreme slopes of its four corners: below p seen from x0, above from x1
-                    a = _slope(d0, r0 - pb) if r0 < pb else (r0 - pb) / d1
-                    b = _slope(d0, top - pb) if top > pb else (top - pb) / d1
-                a += _SLOPE_EPS
-                b -= _SLOPE_EPS
-                if a >= b:
-                    continue
-                if a > u:
-                    break
-                if a >= cur:
+        # jump over `step` strips when the box round each interval in view there is free: they
+        # shadow nothing, and their lattice lines hold no corner in view (all its cells would be free)
+        jump = False
+        if x0 == c and c >= retry:
+            last = _strip(o, c + step - 1)
+            if 0 <= last < n_strips:
+                d0 = c - pa
+                dk = c + step - pa
+                s0 = min(s, last)
+                s1 = max(s, last)
+                jump = True
+                for i in range(k):
+                    l = iv[h, i]
+                    u = iv[h + 1, i]
+                    a0 = int(math.floor(pb + min(l * d0, l * dk))) - 2
+                    a1 = int(math.floor(pb + max(u * d0, u * dk))) + 2
+                    if a0 < 0 or a1 >= n_across or not _free_box(sat, o, a0, a1, s0, s1):
+                        jump = False
+                        break
+            if jump:
+                for i in range(k):
+                    iv[g, i] = iv[h, i]
+                    iv[g + 1, i] = iv[h + 1, i]
+                ko = k
+                c += step
+                step = min(2 * step, 256)
+            else:
+                step = 2
+                retry = c + 1
+        if not jump:
+            # the strip of cells c, from x0 to c + 1: each run of blocked cells shadows a cone beyond it
+            x1 = c + 1.0
+            d0 = x0 - pa
+            d1 = x1 - pa
+            nk = 0
+            for i in range(k):
+                l = iv[h, i]
+                u = iv[h + 1, i]
+                r = int(math.floor(pb + min(l * d0, l * d1))) - 1
+                r1 = int(math.floor(pb + max(u * d0, u * d1))) + 1
+                cur = l
+                while cur <= u:
+                    r = _next_blocked(nb, s, r)
+                    if r > r1:
+                        break
+                    r0 = float(r)
+                    r = _run_end(fr, s, r, r1 + 1)
+                    top = float(r)
+                    # the open rectangle [x0, x1] x [r0, top] is blocked: it shadows the open cone (a, b)
+                    if d0 == 0.0 and r0 < pb < top:  # p on its near side: every direction
+                        a = -_INF
+                        b = _INF
+                    else:  # the extreme slopes of its four corners: below p seen from x0, above from x1
+                        a = _slope(d0, r0 - pb) if r0 < pb else (r0 - pb) / d1
+                        b = _slope(d0, top - pb) if top > pb else (top - pb) / d1
+                    a += _SLOPE_EPS
+                    b -= _SLOPE_EPS
+                    if a >= b:
+                        continue
+                    if a > u:
+                        break
+                    if a >= cur:
+                        if nk == iv.shape[1]:
+                            iv = _grow_rows(iv)
+                        iv[g, nk] = cur
+                        iv[g + 1, nk] = a
+                        nk += 1
+                    if b > cur:
+                        cur = b
+                if cur <= u:
                     if nk == iv.shape[1]:
                         iv = _grow_rows(iv)
                     iv[g, nk] = cur
-                    iv[g + 1, nk] = a
+                    iv[g + 1, nk] = u
                     nk += 1
-                if b > cur:
-                    cur = b
-            if cur <= u:
-                if nk == iv.shape[1]:
-                    iv = _grow_rows(iv)
-                iv[g, nk] = cur
-                iv[g + 1, nk] = u
-                nk += 1
-        h, g = g, h
-        ko = k
-        k = nk
+            h, g = g, h
+            ko = k
+            k = nk
+            c += 1
         # the corners on the next lattice line that are still in view
-        c += 1
         x0 = float(c)
         line = _line(o, c)
         if line < 0 or line > n_strips:
