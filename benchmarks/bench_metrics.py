@@ -20,6 +20,7 @@ then the episode's map).
     python benchmarks/bench_metrics.py --small    # the 600x300 map only
     python benchmarks/bench_metrics.py --real     # the real maps only
     python benchmarks/bench_metrics.py --slam     # the SLAM-like 2000x2000 map only
+    python benchmarks/bench_metrics.py --slam --size 1000   # the SLAM-like map at 1000x1000
     python benchmarks/bench_metrics.py --real --stages   # and the ground truth's stages of each
     python benchmarks/bench_metrics.py --real --threads 1,2   # the evaluation on 1 and on 2 threads
     python benchmarks/bench_metrics.py --paths both    # only the ground-truth lengths, on the SLAM-like
@@ -376,7 +377,7 @@ def main() -> None:
     ap.add_argument("--paths", choices=("vg", "polyanya", "both"), default="",
                     help="time only the ground-truth lengths: the visibility graph, Polyanya or both")
     ap.add_argument("--size", type=int, default=0, help="with --paths: only the SLAM-like map of this side in cells "
-                    "(default: 2000 and 1000)")
+                    "(default: 2000 and 1000); with --slam: its side (default 2000)")
     ap.add_argument("--landmarks", type=int, default=16, help="with --paths: Polyanya's landmarks (0: none)")
     ap.add_argument("--only", default="", help="with --real: only the maps whose name contains this")
     args = ap.parse_args()
@@ -393,7 +394,9 @@ def main() -> None:
             compare_paths(name, m, 1000, args.paths, args.landmarks)
         return
     if args.slam:
-        run("SLAM-like floor", slam_like(2000, 2000, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages, threads)
+        n = args.size or 2000
+        run(f"SLAM-like floor {n}x{n}", slam_like(n, n, 0.05, seed=0), 5000, 10000, 1000, args.budget, args.stages,
+            threads)
         return
     if not args.real:
         run("small map", office_floor(600, 300, 0.05, seed=1), 500, 1000, 1000, args.budget, args.stages, threads)

@@ -12,14 +12,16 @@ the open cone of directions shadowed by every run of blocked cells met. The scan
 visible point (it removes only open shadow cones, shrunk by a tolerance), so it returns a superset
 of the visible corners; each candidate is then confirmed with the exact segment test of `_kernels`.
 The graph is therefore the same as the all-pairs one, at a cost proportional to what each corner
-can see. Each corner scans only the directions towards later corners (the graph is symmetric), and
+can see. A scan jumps over strips where the box round each interval still in view holds no blocked
+cell (a summed-area table tells), since there nothing changes and no corner can lie. Each corner scans only the directions towards later corners (the graph is symmetric), and
 only the octants in which a shortest path can bend there (`bend_octants`: a cell beyond the corner's
 free cell that is blocked rules out the directions that would cross into it, and with them those
 that a taut bend would pair only with them; a corner on a straight staircase keeps none).
 
 The pair searches are A* with, besides the straight line, landmark lower bounds (`landmarks`,
 the ALT technique): graph distances from a few corners spread over the map bound the remaining
-length through the triangle inequality, so a search no longer floods the rooms around a wall.
+length through the triangle inequality, so a search no longer floods the rooms around a wall. Its
+heap holds each corner at most once (a shorter way lowers the corner's key).
 
 Coordinates are continuous cell coordinates (x = col, y = row), as in `_kernels`.
 """
