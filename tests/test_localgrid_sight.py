@@ -8,7 +8,7 @@ from topoeval.mappers.localgrid.grid import LocalGrid
 from topoeval.mappers.localgrid.mapper import LocalGridParams
 from topoeval.mappers.localgrid.matching import distance_field
 from topoeval.mappers.localgrid import topology
-from topoeval.mappers.localgrid.topology import (blocked_elsewhere, build_graph, corridor_seen, observed_field,
+from topoeval.mappers.localgrid.topology import (blocked_elsewhere, build_graph, corridor_seen, observed_room,
                                                   sight_vertices)
 
 RES = 0.05
@@ -173,7 +173,7 @@ def test_an_edge_over_unobserved_cells_within_the_robot_radius_is_refused():
     """A grid that saw free only a 0.2 m wide strip along y = 0 (a single ray's fan, unknown
     around it): its centre line is observed free and no cell is occupied, but the robot's 0.18 m
     around it was not seen. corridor_seen refuses the edge; the same grid seen free 0.4 m wide
-    around the line accepts it (the observed room at the line is then 0.4 m)."""
+    around the line accepts it (and the robot fits there: `observed_room`)."""
     p = LocalGridParams()
     g = LocalGrid(120, RES)
     c = (np.arange(120) + 0.5 - 60) * RES
@@ -183,10 +183,13 @@ def test_an_edge_over_unobserved_cells_within_the_robot_radius_is_refused():
     a, b = np.array([-2.0, 0.0]), np.array([2.0, 0.0])
     assert topology.segment_free(a, b, (0,), poses, [g], p.robot_radius, p)  # the edge test alone lets it pass
     assert not corridor_seen(a, b, (0,), poses, [g], p.robot_radius, p)
-    assert observed_field(g, p)[60, 60] < p.robot_radius
+    assert observed_room(g, p)[60, 60] == 0
     g.logodds[np.abs(yy) < 0.4] = -0.8
     assert corridor_seen(a, b, (0,), poses, [g], p.robot_radius, p)
-    assert observed_field(g, p)[60, 60] == pytest.approx(0.4, abs=0.03)
+    room = observed_room(g, p)
+    assert room[60, 60] == pytest.approx(p.robot_radius)
+    rows = np.flatnonzero(room[:, 60] > 0)  # centres 0.18 m or more from the first unseen cell's, at |y| = 0.425
+    np.testing.assert_allclose(c[rows[[0, -1]]], [-0.225, 0.225])
     g2 = LocalGrid(120, RES)  # a second grid that saw the strip narrow: one of the two is enough
     g2.logodds[np.abs(yy) < 0.1] = -0.8
     assert corridor_seen(a, b, (1, 0), np.vstack([poses, poses]), [g, g2], p.robot_radius, p)
@@ -210,6 +213,20 @@ def test_an_obstacle_another_location_saw_blocks_the_edge():
     grids = [grid_of(empty, q, 120) for q in far[:3]] + [grid_of(post["on"], far[3], 120)]
     assert (grids[3].logodds > p.occupied_threshold).any()
     assert blocked_elsewhere(far[0, :2], far[1, :2], far, grids, p.robot_radius, p) is False
+
+
+def test_observed_room_is_the_distance_to_the_nearest_unseen_cell_against_the_radius():
+    """On random grids: the robot fits at a cell exactly where the Euclidean distance transform to
+    the nearest cell not observed free reaches the radius (the slow reference)."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(3)
+    for radius in (0.18, 0.1, 0.25):
+        p = LocalGridParams(robot_radius=radius)
+        g = LocalGrid(60, RES)
+        g.logodds[:] = np.where(rng.random((60, 60)) < 0.03, 0.0, -1.0)
+        want = ndimage.distance_transform_edt(g.logodds < p.free_threshold) * RES >= radius - 1e-9
+        np.testing.assert_array_equal(observed_room(g, p) > 0, want)
 
 
 def test_no_locations_or_vertices():

@@ -9,7 +9,7 @@ side of a table), a vertex is placed there, owned by the location whose grid saw
 that location's anchor time and pose, and joins it and nearby locations by the same test. Where
 free space's nearest vertex is out of sight (behind a wall or a corner), vertices are added until
 it sees one (`sight_vertices`). Such vertices stand only where their owner saw the way to them
-free for the robot's whole width, not only along a ray (`observed_field`); their edges to other
+free for the robot's whole width, not only along a ray (`observed_room`); their edges to other
 locations likewise (`corridor_seen`), and none crosses an obstacle that another location's grid
 holds (`blocked_elsewhere`: a door closed or an object moved on another visit).
 """
@@ -92,12 +92,12 @@ def satellites(poses: np.ndarray, grids: Sequence[LocalGrid], field_of: Callable
 
     Candidates lie on a lattice around each location, in free space its grid saw, reachable from
     it in a straight line over cells observed free for the robot's whole width (`seen_of`, see
-    `observed_field`); taken in the locations' order, nearest
+    `observed_room`); taken in the locations' order, nearest
     first, each where no vertex is within `satellite_spacing` yet.
     """
     if p.satellite_spacing <= 0 or len(poses) == 0:
         return []
-    seen_of = seen_of or (lambda i: observed_field(grids[i], p))
+    seen_of = seen_of or (lambda i: observed_room(grids[i], p))
     local = _lattice(p.satellite_range, p.satellite_spacing * 0.75)
     cell = _TAKEN_CELL
     lo = poses[:, :2].min(axis=0) - p.satellite_range - 1.0
@@ -190,25 +190,58 @@ def sight_vertices(vertex_xy: np.ndarray, vertex_owner: np.ndarray, poses: np.nd
     single vertex gains (a thin wall with a nearer vertex on its far side), a pair is tried: the
     vertex, and a second one for the places it would take, nearer to them than it. A vertex stands
     only where a location within `satellite_range` sees it in a straight line over cells observed
-    free for the robot's whole width (`seen_of`, the distance to the nearest cell not observed
-    free; its owner). A cluster no vertex helps is left, so the loop ends. Open space, whose
+    free for the robot's whole width (`seen_of`, see `observed_room`; its owner). Two vertices
+    must gain at least two places, as two single ones would. A cluster no vertex helps is left, so the loop ends. Open space, whose
     nearest vertex is in sight, gets none.
     """
     vxy = np.asarray(vertex_xy, np.float64).reshape(-1, 2)
     if len(poses) == 0 or len(vxy) == 0:
         return []
-    seen_of = seen_of or (lambda i: observed_field(grids[i], p))
+    seen_of = seen_of or (lambda i: observed_room(grids[i], p))
     places = _Places(poses, grids, field_of, seen_of, p)
     if len(places.pts) == 0:
         return []
     return _SightGreedy(places, vxy, np.asarray(vertex_owner, np.int64), poses, grids, p).run()
 
 
-def observed_field(g: LocalGrid, p) -> np.ndarray:
-    """(n, n) metres from each cell of `g` to the nearest cell not observed free, capped at 1 m:
-    the room a robot has over space the laser showed empty (unknown cells count as not free)."""
-    from .matching import distance_field
-    return distance_field(g.logodds, float(np.nextafter(p.free_threshold, -np.inf)), g.resolution, 1.0)
+def observed_room(g: LocalGrid, p) -> np.ndarray:
+    """(n, n) float32 metres: `robot_radius` at the cells of `g` whose disk of that radius the
+    grid observed free throughout, 0 elsewhere (a field for `clear_from_centre`): where the robot
+    fits over space the laser showed empty, unknown cells counting as not free."""
+    ok = _disk_free(g.logodds, p.free_threshold, p.robot_radius / g.resolution)
+    return np.where(ok, np.float32(p.robot_radius), np.float32(0.0))
+
+
+@numba.njit(cache=True, nogil=True)
+def _disk_free(logodds, free, radius):  # pragma: no cover - compiled
+    """(n, n) whether every cell whose centre lies less than `radius` cells from a cell's centre
+    (the cell included) is observed free (log-odds below `free`); cells beyond the grid do not count."""
+    h, w = logodds.shape
+    run = np.zeros((h, w + 1), np.int32)  # per row: how many cells left of each are not free
+    for r in range(h):
+        k = 0
+        for q in range(w):
+            if not logodds[r, q] < free:
+                k += 1
+            run[r, q + 1] = k
+    reach = int(math.ceil(radius))
+    out = np.zeros((h, w), np.bool_)
+    for r in range(h):
+        for q in range(w):
+            if not logodds[r, q] < free:
+                continue
+            ok = True
+            for dy in range(-reach, reach + 1):
+                rr = r + dy
+                span = radius * radius - dy * dy
+                if rr < 0 or rr >= h or span <= 0:
+                    continue
+                dx = int(math.ceil(math.sqrt(span))) - 1  # the largest dx with dx^2 + dy^2 < radius^2
+                if run[rr, min(q + dx, w - 1) + 1] - run[rr, max(q - dx, 0)] > 0:
+                    ok = False
+                    break
+            out[r, q] = ok
+    return out
 
 
 class _Places:
@@ -481,7 +514,7 @@ def build_graph(poses: np.ndarray, times: Sequence[float], grids: Sequence[Local
         if segment_free(poses[a, :2], poses[b, :2], (a, b), poses, grids, radius, p):
             edges.append((a, b))
             attrs.append(_transform_attr(poses[a], poses[b]))
-    seen_of = functools.cache(lambda i: observed_field(grids[i], p))
+    seen_of = functools.cache(lambda i: observed_room(grids[i], p))
     sats = [(i, transform(poses[i], np.asarray(xy)[None])[0]) for i, _, xy in bridges]
     sats += satellites(poses, grids, field_of, p, seen_of)
     if p.satellite_sight and p.satellite_spacing > 0:
