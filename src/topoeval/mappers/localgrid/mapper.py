@@ -36,6 +36,7 @@ or ground truth when run with `poses="gt"`) and range data are used.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -47,7 +48,7 @@ from ..base import Mapper, MapperFrame, check, param
 from .topology import build_graph
 from ..._raster import integrate_rays
 from .grid import LocalGrid, segment_check, thin
-from .loop_closure import best_rotation, descriptor, similarity, verify
+from .loop_closure import best_rotation, descriptor, recent_grid, similarity, verify
 from .matching import distance_field, fit_cost, match_covariance, refine, search
 from .pose_graph import (Constraint, between, chain_covariance, chain_lengths, chain_tree, compose, inverse,
                          inverse_covariance, optimize, rotate_covariance, transform, wrap)
@@ -113,6 +114,9 @@ class LocalGridParams:
     loop_max_contradiction: float = param(0.1, "and at most this share in space it saw free (and twice this share of its "
                                           "obstacles in space the current grid saw free)")
     loop_ambiguity: float = param(0.9, "a closure is rejected when another pose in the window scores this fraction of the best")
+    loop_recent_scans: bool = param(True, "a closure may also be judged on the scans made at the current location "
+                                    "(each matched on its grid: not smeared by drift); it passes when the grid or "
+                                    "those scans show no contradiction (off: the grid alone; see docs/localgrid.md)")
     loop_max_error: float = param(4.0, "a closure whose optimised error exceeds this many standard deviations is dropped")
     free_threshold: float = param(-0.4, "log-odds below which a cell is free")
     occupied_threshold: float = param(0.6, "log-odds above which a cell is occupied")
@@ -541,12 +545,14 @@ class LocalGridMapper(Mapper):
         far = (chain > p.trust_chain) & np.isfinite(chain)
         cand = np.flatnonzero(far & (dist <= gate + reach))
         query = descriptor(self.locs[self.cur].grid, self.rel, p.occupied_threshold, 0.9 * p.grid_radius)
+        sharp = functools.cache(self._recent_scans)  # built only if a candidate is verified
         if len(cand):
             sim = np.array([similarity(query, self._descriptor(int(j))) for j in cand])
             for j in cand[np.argsort(-sim, kind="stable")][:p.loop_candidates].tolist():
                 self.stats["loop_tries"] += 1
                 found = verify(self.locs[self.cur].grid, self._field(self.cur), self.rel, self.locs[j].grid,
-                               self._field(j), between(self.poses[j], robot), float(gate[j]), float(yaw_gate[j]), p)
+                               self._field(j), between(self.poses[j], robot), float(gate[j]), float(yaw_gate[j]), p,
+                               sharp())
                 if found is not None and self._take_loop(j, *found, cov[j]):
                     return True
         if not need_new or p.loop_global == 0:
@@ -561,10 +567,20 @@ class LocalGridMapper(Mapper):
         for _, yaw, j in scored[:p.loop_global]:
             self.stats["global_tries"] += 1
             found = verify(self.locs[self.cur].grid, self._field(self.cur), self.rel, self.locs[j].grid, self._field(j),
-                           np.array([0.0, 0.0, yaw]), window, 2 * 2 * math.pi / 60, p)
+                           np.array([0.0, 0.0, yaw]), window, 2 * 2 * math.pi / 60, p, sharp())
             if found is not None and self._take_loop(j, *found, cov[j], global_=True):
                 return True
         return False
+
+    def _recent_scans(self) -> tuple[LocalGrid, np.ndarray] | None:
+        """A grid of only the latest frames made at the current location, and its distance field
+        (None with `loop_recent_scans` off or no such frame)."""
+        p = self.params
+        frames = [(rel, ends, hit, ray) for k, rel, ends, hit, ray in self._recent if k == self.cur]
+        if not p.loop_recent_scans or not frames:
+            return None
+        g = recent_grid(self._n, p.resolution, frames, p.robot_radius)
+        return g, distance_field(g.logodds, p.occupied_threshold, p.resolution, 1.0)
 
     def _take_loop(self, j: int, rel_j: np.ndarray, match_cov: np.ndarray, cov_j: np.ndarray,
                    global_: bool = False) -> bool:
