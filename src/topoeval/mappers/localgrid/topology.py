@@ -92,8 +92,8 @@ def satellites(poses: np.ndarray, grids: Sequence[LocalGrid], field_of: Callable
 
     Candidates lie on a lattice around each location, in free space its grid saw, reachable from
     it in a straight line over cells observed free for the robot's whole width (`seen_of`, see
-    `observed_room`); taken in the locations' order, nearest
-    first, each where no vertex is within `satellite_spacing` yet.
+    `observed_room`); taken in the locations' order, nearest first, each where no vertex is
+    within `satellite_spacing` yet.
     """
     if p.satellite_spacing <= 0 or len(poses) == 0:
         return []
@@ -191,8 +191,8 @@ def sight_vertices(vertex_xy: np.ndarray, vertex_owner: np.ndarray, poses: np.nd
     vertex, and a second one for the places it would take, nearer to them than it. A vertex stands
     only where a location within `satellite_range` sees it in a straight line over cells observed
     free for the robot's whole width (`seen_of`, see `observed_room`; its owner). Two vertices
-    must gain at least two places, as two single ones would. A cluster no vertex helps is left, so the loop ends. Open space, whose
-    nearest vertex is in sight, gets none.
+    must gain at least two places, as two single ones would. A cluster no vertex helps is left,
+    so the loop ends. Open space, whose nearest vertex is in sight, gets none.
     """
     vxy = np.asarray(vertex_xy, np.float64).reshape(-1, 2)
     if len(poses) == 0 or len(vxy) == 0:
@@ -276,7 +276,8 @@ class _Places:
             ci = cells.astype(int)
             field = field_of(i)
             free = g.logodds[ci[:, 1], ci[:, 0]] < p.free_threshold
-            rows, cols, d, cells, depth_i = rows[free], cols[free], d[free], cells[free], field[ci[free, 1], ci[free, 0]]
+            rows, cols, d, cells = rows[free], cols[free], d[free], cells[free]
+            depth_i = field[ci[free, 1], ci[free, 0]]
             better = d < own_d[rows, cols]
             own_d[rows[better], cols[better]] = d[better]
             own[rows[better], cols[better]] = i
@@ -359,7 +360,8 @@ class _SightGreedy:
                        np.maximum(np.abs(pts[c, 1] - self.bmid[:, 1]) - _BLOCK / 2, 0.0))
         reach = np.flatnonzero(gap < self.bmax)
         counts = self.bend[reach] - self.bstart[reach]
-        sel = self.by_block[np.repeat(self.bstart[reach] - np.cumsum(counts) + counts, counts) + np.arange(counts.sum())]
+        starts = np.repeat(self.bstart[reach] - np.cumsum(counts) + counts, counts)
+        sel = self.by_block[starts + np.arange(counts.sum())]
         return sel[np.hypot(pts[sel, 0] - pts[c, 0], pts[sel, 1] - pts[c, 1]) < self.dnear[sel]]
 
     def candidates(self, members: np.ndarray) -> list[tuple[int, int, np.ndarray, np.ndarray]]:
@@ -536,7 +538,8 @@ def build_graph(poses: np.ndarray, times: Sequence[float], grids: Sequence[Local
             # a free-space vertex was seen from its owner alone: the way to another location keeps
             # the robot's whole width over cells one of the two grids observed free, and no grid
             # that holds it (another visit's) saw an obstacle on it
-            if chain[i, j] <= p.edge_chain * dj[j] + 2.0 and segment_free(xy, poses[j, :2], (i, j), poses, grids, strict, p) \
+            if chain[i, j] <= p.edge_chain * dj[j] + 2.0 \
+                    and segment_free(xy, poses[j, :2], (i, j), poses, grids, strict, p) \
                     and corridor_seen(xy, poses[j, :2], (i, j), poses, grids, strict, p) \
                     and not blocked_elsewhere(xy, poses[j, :2], poses, grids, strict, p):
                 edges.append((j, n + k))
