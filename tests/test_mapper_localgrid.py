@@ -459,3 +459,22 @@ def test_tracking_leaves_a_corridor_s_length_to_the_odometry():
     found = _tracker_on(room, truth, pred, (0.15, 0.15, 0.1))
     assert abs(found[1]) < 0.05 and abs(found[2]) < 0.02
     assert abs(found[0] - 0.3) < 0.1
+
+
+def test_a_paired_closure_leaves_the_other_waiting_one_for_the_same_target(small_episode, monkeypatch):
+    """Two closures from one location to one target may wait at once; taking the later one with a
+    partner removes that one only (comparing the waiting tuples would compare their arrays)."""
+    from collections import deque
+
+    mapper = get_mapper("localgrid")
+    run_mapper(small_episode, mapper)
+    cov = np.diag([0.01, 0.01, 0.001])
+    first = (mapper.cur, 0, np.array([0.1, 0.0, 0.0]), cov)
+    second = (mapper.cur, 0, np.array([0.2, 0.0, 0.0]), cov)
+    mapper._pending = deque([first, second], maxlen=16)
+    monkeypatch.setattr(mapper, "_agrees", lambda err, c: False)
+    monkeypatch.setattr(mapper, "_partner", lambda c, d, z: second)
+    monkeypatch.setattr(mapper, "_accept_loop", lambda closures: True)
+    assert mapper._take_loop(0, np.zeros(3), None, cov)
+    assert len(mapper._pending) == 1 and mapper._pending[0] is first
+    assert mapper.stats["loops_paired"] == 1

@@ -606,7 +606,8 @@ class LocalGridMapper(Mapper):
         if not self._accept_loop(added):
             return False
         if len(added) > 1:
-            self._pending.remove(added[0])
+            # by identity: == on the tuples would compare their arrays (two may wait for one pair)
+            del self._pending[next(k for k, q in enumerate(self._pending) if q is added[0])]
             self.stats["loops_paired"] += 1
         self.cur = j
         self.filter.reset(rel_j, p.match_noise_xy, p.match_noise_yaw)
@@ -629,7 +630,8 @@ class LocalGridMapper(Mapper):
         match), b -> d (the map), d -> c (the new match), c -> a (the map) comes back to where it
         began, within the chains' uncertainty."""
         cov_c = self._covariance(c)
-        for a, b, z_ab, cov_ab in reversed(self._pending):
+        for q in reversed(self._pending):
+            a, b, z_ab, cov_ab = q
             if a == c or b == d:
                 continue
             cycle = compose(compose(compose(z_ab, between(self.poses[b], self.poses[d])), inverse(z_cd)),
@@ -639,7 +641,7 @@ class LocalGridMapper(Mapper):
             noise = 2 * np.diag([0.05 ** 2, 0.05 ** 2, 0.02 ** 2])
             # the map's b-d link is old and well closed or short; the recent a-c chain carries the drift
             if self._agrees(cycle, cov_c[a] + cov_bd + noise):
-                return (a, b, z_ab, cov_ab)
+                return q  # the waiting tuple itself: it is removed by identity
         return None
 
     def _accept_loop(self, closures: list) -> bool:
