@@ -14,6 +14,12 @@ import math
 import numba
 import numpy as np
 
+from ..._raster import integrate_rays
+from .pose_graph import transform
+
+#: log-odds a ray's end on a return adds, one pass takes off, and the bounds a cell is kept within
+HIT, MISS, LOGODDS_MIN, LOGODDS_MAX = 0.85, -0.4, -2.0, 3.5
+_NO_STAMP = np.zeros((0, 0))  # local grids keep no update times
 
 
 @numba.njit(cache=True, nogil=True)
@@ -123,6 +129,18 @@ class LocalGrid:
 
     def to_metres(self, cells: np.ndarray) -> np.ndarray:
         return (np.asarray(cells, np.float64) - self.n / 2.0) * self.resolution
+
+    def integrate(self, mark: np.ndarray, frame: int, rel: np.ndarray, ends: np.ndarray, is_hit: np.ndarray,
+                  is_ray: np.ndarray, foot_radius: float) -> None:
+        """Put one frame's rays in: the robot at `rel` (x, y, yaw in this frame), ray ends `ends`
+        (K, 2, robot frame); `foot_radius` metres around the robot are free. `mark` (n, n) int32
+        with `frame` keeps a cell from being counted twice in one frame."""
+        rel = np.asarray(rel, np.float64)
+        o = self.to_cells(rel[None, :2])[0]
+        integrate_rays(self.logodds, mark, np.int32(frame), float(o[0]), float(o[1]),
+                       np.ascontiguousarray(self.to_cells(transform(rel, ends))), is_hit, is_ray, HIT, MISS, LOGODDS_MIN, LOGODDS_MAX,
+                       foot_radius / self.resolution, _NO_STAMP, 0.0)
+        self.version += 1
 
     def obstacle_points(self, occupied: float, spacing: float) -> np.ndarray:
         """(K, 2) metres: centres of occupied cells, thinned to one per `spacing` square."""

@@ -26,16 +26,13 @@ import math
 
 import numpy as np
 
-from ..._raster import integrate_rays
-from .grid import LocalGrid, polar_descriptor
+from .grid import MISS, LocalGrid, polar_descriptor
 from .matching import match_covariance, refine, search, stats
 from .pose_graph import compose, inverse, transform, wrap
 
 RINGS, SECTORS = 10, 60
 _NO_PRIOR = np.zeros(3)
-_NO_STAMP = np.zeros((0, 0))
 _MIN_POINTS = 30          # fewer obstacle points than this are too little to match or judge
-_MISS = -0.4              # log-odds one ray's pass takes off a cell (as the mapper integrates)
 
 
 def recent_grid(n: int, resolution: float, frames, foot_radius: float) -> LocalGrid:
@@ -45,11 +42,7 @@ def recent_grid(n: int, resolution: float, frames, foot_radius: float) -> LocalG
     g = LocalGrid(n, resolution)
     mark = np.full((n, n), -1, np.int32)
     for k, (rel, ends, is_hit, is_ray) in enumerate(frames):
-        cells = g.to_cells(transform(np.asarray(rel, np.float64), ends))
-        o = g.to_cells(np.asarray(rel, np.float64)[None, :2])[0]
-        integrate_rays(g.logodds, mark, np.int32(k), float(o[0]), float(o[1]), np.ascontiguousarray(cells), is_hit,
-                       is_ray, 0.85, _MISS, -2.0, 3.5, foot_radius / resolution, _NO_STAMP, 0.0)
-        g.version += 1
+        g.integrate(mark, k, rel, ends, is_hit, is_ray, foot_radius)
     return g
 
 
@@ -159,7 +152,7 @@ def measure(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGr
         seen_s, inl_s, bad_s = stats(tgt.logodds, tgt_field, pts, judged, p.resolution, 0.1, p.occupied_threshold,
                                      p.free_threshold)
         recent = {"overlap": min(overlap, seen_s / len(pts)), "inliers": min(inliers, inl_s / max(seen_s, 1)),
-                  "contradiction": bad_s / max(seen_s, 1), "back": _back(*sharp, rel, tgt, judged, p, 0.5 * _MISS),
+                  "contradiction": bad_s / max(seen_s, 1), "back": _back(*sharp, rel, tgt, judged, p, 0.5 * MISS),
                   "moved": bool(math.hypot(judged[0] - pose[0], judged[1] - pose[1]) > 0.4
                                 or abs(wrap(judged[2] - pose[2])) > math.radians(8))}
     # the other way round: the target's obstacles must not fall where the current grid saw free space

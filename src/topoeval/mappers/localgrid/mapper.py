@@ -46,7 +46,6 @@ import numpy as np
 from ...graph import TopoGraph
 from ..base import Mapper, MapperFrame, check, param
 from .topology import build_graph
-from ..._raster import integrate_rays
 from .grid import LocalGrid, segment_check, thin
 from .loop_closure import best_rotation, descriptor, recent_grid, similarity, verify
 from .matching import distance_field, fit_cost, match_covariance, refine, search
@@ -151,7 +150,6 @@ class _Location:
         self.desc_version = -1
 
 
-_NO_STAMP = np.zeros((0, 0))  # local grids keep no update times
 _AZIMUTH_BINS = 1024      # of the virtual scan a depth frame is turned into (0.35 degrees each)
 _NO_PRIOR = np.zeros(3)   # Gauss-Newton without a pull towards its start
 
@@ -354,15 +352,8 @@ class LocalGridMapper(Mapper):
         return fits[k], [f[0] for i, f in enumerate(fits) if i != k]
 
     def _integrate(self, i: int, rel: np.ndarray, ends: np.ndarray, is_hit: np.ndarray, is_ray: np.ndarray) -> None:
-        p = self.params
-        grid = self.locs[i].grid
-        cells = grid.to_cells(transform(rel, ends))
-        o = grid.to_cells(rel[None, :2])[0]
         self._frame_id += 1
-        integrate_rays(grid.logodds, self._mark, np.int32(self._frame_id), float(o[0]), float(o[1]),
-                       np.ascontiguousarray(cells), is_hit, is_ray, 0.85, -0.4, -2.0, 3.5,
-                       p.robot_radius / p.resolution, _NO_STAMP, 0.0)
-        grid.version += 1
+        self.locs[i].grid.integrate(self._mark, self._frame_id, rel, ends, is_hit, is_ray, self.params.robot_radius)
 
     # --- locations -----------------------------------------------------------------------------
     def _add_location(self, pose: np.ndarray, t: float, parent: int | None, rel: np.ndarray | None,
