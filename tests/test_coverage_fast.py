@@ -11,6 +11,7 @@ from topoeval.maps import OccupancyMap
 from topoeval.metrics import _kernels as k
 from topoeval.metrics.connectivity import coverage_mask, sweep_chunks
 from topoeval.metrics.world import GridWorld
+from worlds import jagged_walls
 
 
 def plain(blocked, region, pts, radius):
@@ -46,13 +47,7 @@ def tiled(blocked, region, pts, radius):
 def jagged(h, w, seed, speckle):
     """A room with walls pushed in by 0-2 cells, speckle, and a jagged inner wall with a gap."""
     rng = np.random.default_rng(seed)
-    g = np.zeros((h, w), np.uint8)
-    for c in range(w):
-        g[: 1 + rng.integers(0, 3), c] = 1
-        g[h - 1 - rng.integers(0, 3):, c] = 1
-    for r in range(h):
-        g[r, : 1 + rng.integers(0, 3)] = 1
-        g[r, w - 1 - rng.integers(0, 3):] = 1
+    g = jagged_walls(rng, h, w)
     wall = w // 2 + rng.integers(-1, 2, h)
     g[np.arange(h), wall] = 1
     g[h // 3: h // 3 + 2, :] = np.where(np.arange(w) == wall[h // 3], 0, g[h // 3: h // 3 + 2, :])

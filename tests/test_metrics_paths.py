@@ -15,19 +15,13 @@ from topoeval.metrics import _visibility as v
 from topoeval.metrics import check_coordinates, evaluate
 from topoeval.metrics.connectivity import coverage_mask
 from topoeval.metrics.world import GridWorld
-from worlds import two_rooms
+from worlds import jagged_walls, two_rooms
 
 
 def noisy_grid(h, w, seed, speckle=0.04):
     """A room with jagged walls (each wall cell pushed in by 0-2 cells) and speckle inside."""
     rng = np.random.default_rng(seed)
-    g = np.zeros((h, w), np.uint8)
-    for c in range(w):
-        g[: 1 + rng.integers(0, 3), c] = 1
-        g[h - 1 - rng.integers(0, 3):, c] = 1
-    for r in range(h):
-        g[r, : 1 + rng.integers(0, 3)] = 1
-        g[r, w - 1 - rng.integers(0, 3):] = 1
+    g = jagged_walls(rng, h, w)
     g[rng.random((h, w)) < speckle] = 1
     return g
 

@@ -26,3 +26,15 @@ def l_hall() -> OccupancyMap:
     g = np.zeros((6, 6), np.uint8)
     g[2:, 2:] = 1
     return OccupancyMap(g, 1.0)
+
+
+def jagged_walls(rng: np.random.Generator, h: int, w: int) -> np.ndarray:
+    """(h, w) uint8: an empty room whose wall cells are each pushed in by 0-2 cells, as in a SLAM map."""
+    g = np.zeros((h, w), np.uint8)
+    for c in range(w):
+        g[: 1 + rng.integers(0, 3), c] = 1
+        g[h - 1 - rng.integers(0, 3):, c] = 1
+    for r in range(h):
+        g[r, : 1 + rng.integers(0, 3)] = 1
+        g[r, w - 1 - rng.integers(0, 3):] = 1
+    return g

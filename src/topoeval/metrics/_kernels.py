@@ -410,6 +410,18 @@ def _merge(alo, ahi, na, blo, bhi, nb, olo, ohi, closed):
     return n
 
 
+@njit(cache=True, inline="always")
+def _merge_in(lo, hi, n, nlo, nhi, nn, tlo, thi, closed):
+    """Add the nn unsorted intervals nlo, nhi to the n sorted disjoint ones lo, hi (as `_merge`,
+    through the scratch tlo, thi). Returns the new count."""
+    _sort_intervals(nlo, nhi, nn)
+    n = _merge(lo, hi, n, nlo, nhi, nn, tlo, thi, closed)
+    for i in range(n):
+        lo[i] = tlo[i]
+        hi[i] = thi[i]
+    return n
+
+
 _TILE = 5  # cells to be seen are counted per 32 x 32 tile
 
 
@@ -607,17 +619,9 @@ def _sweep_cone(blocked, clear, st, stt, todo, px, py, radius, r2, cone, buf):
         if not any_gap:
             break
         if nnh:
-            _sort_intervals(nhlo, nhhi, nnh)
-            nh = _merge(hlo, hhi, nh, nhlo, nhhi, nnh, tlo, thi, False)
-            for i in range(nh):
-                hlo[i] = tlo[i]
-                hhi[i] = thi[i]
+            nh = _merge_in(hlo, hhi, nh, nhlo, nhhi, nnh, tlo, thi, False)
         if nng:
-            _sort_intervals(nglo, nghi, nng)
-            ng = _merge(glo, ghi, ng, nglo, nghi, nng, tlo, thi, True)
-            for i in range(ng):
-                glo[i] = tlo[i]
-                ghi[i] = thi[i]
+            ng = _merge_in(glo, ghi, ng, nglo, nghi, nng, tlo, thi, True)
         if max(nh, ng) + nlen + 16 > hlo.shape[0]:  # room for the next column's intervals
             size = 2 * (max(nh, ng) + nlen + 16)
             hlo = _grown(hlo, nh, size)

@@ -182,6 +182,19 @@ def _exit_step(rects, vs, p0, m, kk, P, rx, ry, dx, dy):
     return (lo - p0 - kk) % m
 
 
+@njit(cache=True, inline="always")
+def _offer(hk, hv, size, made, held, held_f, node, f):
+    """A new successor `node` with key `f`: the first is held back (a node's only successor is
+    expanded at once, without the heap); once there is a second, both go on the heap.
+    Returns (size, made, held, held_f)."""
+    made += 1
+    if made == 1:
+        return size, made, node, f
+    if made == 2:
+        size = _heap_push(hk, hv, size, held_f, held)
+    return _heap_push(hk, hv, size, f, node), made, held, held_f
+
+
 @njit(cache=True)
 def _search(ptr, vx, vy, nbr, twin, degree, tree, rects, vs, lattice, label, sx, sy, tx, ty, lm, lt, ls, flood, pt_ptr, pt_idx,
             pts, reached, nf, ni, hk, hv, free, best, bkey, stamp, tag, stats):
@@ -350,13 +363,7 @@ def _search(ptr, vx, vy, nbr, twin, degree, tree, rects, vs, lattice, label, sx,
                     nf[nn, 0], nf[nn, 1], nf[nn, 2] = ux, uy, gu
                     ni[nn, 0], ni[nn, 1], ni[nn, 2], ni[nn, 3] = u, ukey, q, -1
                     hh = 0.0 if flood else max(_dist(ux, uy, tx, ty), _landmark_bound(lm, lt, ls, u))
-                    made += 1
-                    if made == 1:
-                        held, held_f = nn, gu + hh
-                    else:
-                        if made == 2:
-                            size = _heap_push(hk, hv, size, held_f, held)
-                        size = _heap_push(hk, hv, size, gu + hh, nn)
+                    size, made, held, held_f = _offer(hk, hv, size, made, held, held_f, nn, gu + hh)
                     continue
                 lo, hi = 0.0, 1.0
                 lo_by, hi_by = 0, 0  # which bounds each end: 0 the edge's vertex, 1 ray a, 2 ray b
@@ -429,13 +436,7 @@ def _search(ptr, vx, vy, nbr, twin, degree, tree, rects, vs, lattice, label, sx,
                 else:
                     hh = max(_h(ox, oy, nax, nay, nbx, nby, ndax, nday, ndbx, ndby, px, py, qx, qy, tx, ty),
                              _landmark_bound(lm, lt, ls, oid))
-                made += 1
-                if made == 1:
-                    held, held_f = nn, og + hh
-                else:
-                    if made == 2:
-                        size = _heap_push(hk, hv, size, held_f, held)
-                    size = _heap_push(hk, hv, size, og + hh, nn)
+                size, made, held, held_f = _offer(hk, hv, size, made, held, held_f, nn, og + hh)
         if made == 1:
             # the only way on: expanded at once, without the heap (exactness does not need the order:
             # every open node is on the heap when one is taken off, and the bounds are lower bounds)
