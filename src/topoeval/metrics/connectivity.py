@@ -23,9 +23,7 @@ def component_labels(graph: TopoGraph) -> tuple[np.ndarray, np.ndarray]:
     n = graph.num_vertices
     if n == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    e = graph.edges
-    adj = sparse.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
-    _, labels = csgraph.connected_components(adj, directed=False)
+    labels = edge_components(n, graph.edges)
     sizes = np.bincount(labels)
     first = np.full(len(sizes), n)
     np.minimum.at(first, labels, np.arange(n))
@@ -33,6 +31,12 @@ def component_labels(graph: TopoGraph) -> tuple[np.ndarray, np.ndarray]:
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
     return rank[labels], sizes[order]
+
+
+def edge_components(n: int, edges: np.ndarray) -> np.ndarray:
+    """(n,) int64: a component label per vertex of the undirected graph with these (E, 2) edges."""
+    adj = sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    return csgraph.connected_components(adj, directed=False)[1].astype(np.int64)
 
 
 def count_components(sizes: np.ndarray, min_size: int) -> int:

@@ -6,11 +6,10 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from scipy import sparse
-from scipy.sparse import csgraph
 from scipy.spatial import cKDTree
 
 from . import _kernels as k
+from .connectivity import edge_components
 from .world import GridWorld
 
 REASONS = ("empty_graph", "no_path", "path_blocked", "unreachable_goal")
@@ -117,11 +116,10 @@ def navigate(
     order = np.argsort(rows, kind="stable")
     indptr = np.searchsorted(rows[order], np.arange(nv + 1)).astype(np.int64)
     # pairs in two components fail without a search (on a fragmented graph, a search of all of u's)
-    component = csgraph.connected_components(
-        sparse.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(nv, nv)), directed=False)[1]
+    component = edge_components(nv, edges.reshape(-1, 2))
     glen, bedge = k.graph_paths(indptr, cols[order], np.r_[lengths, lengths][order], ids[order],
                                 np.ascontiguousarray(xy), np.ascontiguousarray(edge_blocked, dtype=np.bool_),
-                                su.astype(np.int64), gv.astype(np.int64), component.astype(np.int64),
+                                su.astype(np.int64), gv.astype(np.int64), component,
                                 max(1, min(n, 4 * numba.get_num_threads())))
     gt = pairs.gt_lengths
     reason[~np.isfinite(glen)] = "no_path"
