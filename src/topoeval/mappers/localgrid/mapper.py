@@ -567,8 +567,10 @@ class LocalGridMapper(Mapper):
         """A grid of only the latest frames made at the current location, and its distance field
         (None with `loop_recent_scans` off or no such frame)."""
         p = self.params
+        if not p.loop_recent_scans:
+            return None
         frames = [(rel, ends, hit, ray) for k, rel, ends, hit, ray in self._recent if k == self.cur]
-        if not p.loop_recent_scans or not frames:
+        if not frames:
             return None
         g = recent_grid(self._n, p.resolution, frames, p.robot_radius)
         return g, distance_field(g.logodds, p.occupied_threshold, p.resolution, 1.0)
