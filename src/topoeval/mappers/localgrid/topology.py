@@ -189,10 +189,12 @@ def sight_vertices(vertex_xy: np.ndarray, vertex_owner: np.ndarray, poses: np.nd
     fixes the most failing places net of those it would take from a vertex they see. Where no
     single vertex gains (a thin wall with a nearer vertex on its far side), a pair is tried: the
     vertex, and a second one for the places it would take, nearer to them than it. A vertex stands
-    only where a location within `satellite_range` sees it in a straight line over cells observed
-    free for the robot's whole width (`seen_of`, see `observed_room`; its owner). Two vertices
-    must gain at least two places, as two single ones would. A cluster no vertex helps is left,
-    so the loop ends. Open space, whose nearest vertex is in sight, gets none.
+    only where a location sees it in a straight line over cells observed free for the robot's
+    whole width (`seen_of`, see `observed_room`; its owner), as far as the places reach: a room
+    seen from afar through its door is hosted by the location that saw into it, not only by one
+    within `satellite_range`. Two vertices must gain at least two places, as two single ones
+    would. A cluster no vertex helps is left, so the loop ends. Open space, whose nearest vertex
+    is in sight, gets none.
     """
     vxy = np.asarray(vertex_xy, np.float64).reshape(-1, 2)
     if len(poses) == 0 or len(vxy) == 0:
@@ -247,8 +249,9 @@ def _disk_free(logodds, free, radius):  # pragma: no cover - compiled
 class _Places:
     """The lattice of places the sight rule tests. Per place: `pts` (map-frame xy), `judge` (the
     nearest location that saw it free), `room` (its distance to an obstacle there, m), `host` (the
-    nearest location within `satellite_range` that sees it over observed free cells with the
-    robot's clearance: the owner a vertex there gets, -1 if none) and `depth` (its room in the host's grid)."""
+    nearest location that sees it over observed free cells with the robot's clearance, as far as
+    its grid and the laser reach: the owner a vertex there gets, -1 if none) and `depth` (its room
+    in the host's grid)."""
 
     def __init__(self, poses: np.ndarray, grids: Sequence[LocalGrid], field_of: Callable[[int], np.ndarray],
                  seen_of: Callable[[int], np.ndarray], p) -> None:
@@ -282,7 +285,7 @@ class _Places:
             own_d[rows[better], cols[better]] = d[better]
             own[rows[better], cols[better]] = i
             room_of[rows[better], cols[better]] = depth_i[better]
-            near = (d <= p.satellite_range) & (d < host_d[rows, cols])
+            near = d < host_d[rows, cols]  # any location whose grid holds the place may host it
             if near.any():
                 ok = clear_from_centre(g.logodds, seen_of(i), cells[near], p.robot_radius, p.free_threshold)
                 r, c = rows[near][ok], cols[near][ok]
