@@ -192,7 +192,8 @@ def sight_vertices(vertex_xy: np.ndarray, vertex_owner: np.ndarray, poses: np.nd
     only where a location sees it in a straight line over cells observed free for the robot's
     whole width (`seen_of`, see `observed_room`; its owner), as far as the places reach: a room
     seen from afar through its door is hosted by the location that saw into it, not only by one
-    within `satellite_range`. Two vertices must gain at least two places, as two single ones
+    within `satellite_range`, where no location's grid saw an obstacle on that way
+    (`blocked_elsewhere`). Two vertices must gain at least two places, as two single ones
     would. A cluster no vertex helps is left, so the loop ends. Open space, whose nearest vertex
     is in sight, gets none.
     """
@@ -307,8 +308,9 @@ class _SightGreedy:
                  grids: Sequence[LocalGrid], p) -> None:
         from scipy.spatial import cKDTree
 
-        self.pl, self.grids, self.p = places, grids, p
+        self.pl, self.grids, self.p, self.poses = places, grids, p, poses
         self.n = len(poses)
+        self.clear_way: dict[int, bool] = {}  # per place: no grid saw an obstacle on its host's way to it
         self.inv = np.array([inverse(q) for q in poses])
         self.res, self.half = grids[0].resolution, grids[0].n / 2.0
         pts = places.pts
@@ -376,7 +378,8 @@ class _SightGreedy:
         votes = np.bincount(np.concatenate([np.asarray(q, np.int64) for q in near]), minlength=len(pl.pts))
         votes[pl.host < 0] = 0
         cands = np.flatnonzero(votes)
-        cands = cands[np.lexsort((-pl.depth[cands], -votes[cands]))[:_TRIES]]
+        cands = [c for c in cands[np.lexsort((-pl.depth[cands], -votes[cands]))].tolist() if self.hostable(c)]
+        cands = np.asarray(cands[:_TRIES], np.int64)
         sels = [self.taken_by(c) for c in cands.tolist()]
         lens = [len(q) for q in sels]
         every = np.concatenate(sels) if sels else np.zeros(0, np.int64)
@@ -387,6 +390,17 @@ class _SightGreedy:
             gain = int(np.sum(self.failing[sel] & ok)) - int(np.sum(~self.failing[sel] & ~ok))
             out.append((gain, c, sel, ok))
         return out
+
+    def hostable(self, c: int) -> bool:
+        """Place c's host is within `satellite_range` of it, or no location's grid that holds the
+        way from the host to it saw an obstacle on it (`blocked_elsewhere`): farther out, a place
+        rests on a view that tracking error smears, and another visit's view of the way counts."""
+        if c not in self.clear_way:
+            h = int(self.pl.host[c])
+            a, b = self.poses[h, :2], self.pl.pts[c]
+            self.clear_way[c] = bool(np.hypot(*(b - a)) <= self.p.satellite_range) or \
+                not blocked_elsewhere(a, b, self.poses, self.grids, self.p.robot_radius, self.p)
+        return self.clear_way[c]
 
     def add(self, c: int, sel: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Put a vertex at place c, nearest to `sel` (whether they see it: `ok`); returns what it changed."""
