@@ -115,6 +115,24 @@ def test_a_room_seen_through_its_door_from_afar_is_hosted_by_the_location_that_s
     assert not nearest_hidden(hall, pts, np.vstack([poses[:, :2], out[0][1]])).any()
 
 
+def test_a_far_vertex_is_refused_where_another_location_saw_its_way_blocked():
+    """As above, and a second location, 1.5 m nearer the room, whose grid saw the door closed (a
+    door shut on another visit): no vertex stands in the room, since the only location that saw
+    into it is farther than `satellite_range` and the other grid holds an obstacle on its way."""
+    import dataclasses
+
+    def closed(x, y):
+        return hall(x, y) | ((x >= 0.0) & (x <= 0.2))
+
+    poses = np.array([[-3.5, 1.25, 0.0], [-2.0, 1.25, 0.0]])
+    p, grids, field_of = world_of(hall, poses, n=320)
+    grids[1] = grid_of(closed, poses[1], 320)
+    p = dataclasses.replace(p, satellite_range=3.0)
+    assert blocked_elsewhere(poses[0, :2], np.array([1.0, 1.0]), poses, grids, p.robot_radius, p)
+    out = sight_vertices(poses[:, :2], [0, 1], poses, grids, field_of, p)
+    assert all(xy[0] < 0.0 for _, xy in out)
+
+
 def corridor(x, y):
     """An L-shaped corridor 1.2 m wide: x in [0, 6] at y in [0, 1.2], then y in [0, 6] at x in [4.8, 6]."""
     arm1 = (x >= 0) & (x <= 6) & (y >= 0) & (y <= 1.2)
