@@ -191,7 +191,9 @@ def test_graph_built_in_small_blocks_with_little_room_is_the_same(monkeypatch):
     monkeypatch.setattr(v, "NEIGHBOUR_ROOM", 2)
     monkeypatch.setattr(v, "CORNER_BLOCK", 37)
     small = v.VisibilityGraph(world.blocked, world.clear)
-    assert len(whole.indices) > 4 * len(whole.corners)  # many corners overflow the room of 2
+    rows = np.repeat(np.arange(len(whole.corners)), np.diff(whole.indptr))
+    later = np.bincount(rows[whole.indices > rows], minlength=len(whole.corners))
+    assert (later > 2).sum() > 20  # many corners overflow the room of 2
     for name in ("indptr", "indices", "weights"):
         assert np.array_equal(getattr(whole, name), getattr(small, name))
 
@@ -209,7 +211,7 @@ def test_pairs_sharing_scratch_or_threads_give_the_same_lengths(kind):
     vg = world.visibility_graph()
     lm = v.landmarks(*vg.csr, 4)
     starts, goals = points(rng, g, 80), points(rng, g, 80)
-    args = (vg.blocked, vg.clear, vg.idx, vg.corners, vg.quad, vg.narrow, vg.wide, vg.lattice, *vg.csr, lm,
+    args = (vg.blocked, vg.clear, vg.idx, vg.corners, vg.quad, vg.narrow, vg.wide, vg.lattice, *vg.csr, vg.ext, lm,
             starts, goals)
     shared = v.pair_shortest_paths(*args, 1, v.HEAP_ROOM)
     assert np.array_equal(v.pair_shortest_paths(*args, len(starts), v.HEAP_ROOM), shared)

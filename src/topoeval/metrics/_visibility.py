@@ -16,12 +16,16 @@ can see. A scan jumps over strips where the box round each interval still in vie
 cell (a summed-area table tells), since there nothing changes and no corner can lie. Each corner scans only the directions towards later corners (the graph is symmetric), and
 only the octants in which a shortest path can bend there (`bend_octants`: a cell beyond the corner's
 free cell that is blocked rules out the directions that would cross into it, and with them those
-that a taut bend would pair only with them; a corner on a straight staircase keeps none).
+that a taut bend would pair only with them; a corner on a straight staircase keeps none). An edge
+whose segment passes through another corner that a path may pass straight through is left out
+(`through_corner`): the two shorter edges make the same path.
 
 The pair searches are A* with, besides the straight line, landmark lower bounds (`landmarks`,
 the ALT technique): graph distances from a few corners spread over the map bound the remaining
 length through the triangle inequality, so a search no longer floods the rooms around a wall. Its
-heap holds each corner at most once (a shorter way lowers the corner's key).
+heap holds each corner at most once (a shorter way lowers the corner's key). It does not go along
+an edge after which no edge of the far corner keeps the path taut (`extendable`) unless that corner
+may finish at the goal.
 
 Coordinates are continuous cell coordinates (x = col, y = row), as in `_kernels`.
 """
@@ -501,11 +505,15 @@ def _visible(blocked, clear, ax, ay, bx, by, sure):
 @njit(cache=True, parallel=True)
 def corner_visibility_all_pairs(blocked, clear, corners, live):
     """Bit-packed upper-triangular visibility among corners, for pairs whose segment lies in a live
-    octant at both ends (`live`: octant masks, e.g. `bend_octants`' narrow), by testing every
+    octant at both ends (`live`: octant masks, e.g. `bend_octants`' narrow) and passes through no
+    corner that makes it redundant (`through_corner`, here by lattice point), by testing every
     pair: O(C^2), kept as the check of `corner_neighbours`."""
     n = corners.shape[0]
     nbytes = (n + 7) // 8
     bits = np.zeros((n, nbytes), dtype=np.uint8)
+    lattice = np.full((blocked.shape[0] + 1, blocked.shape[1] + 1), -1, np.int64)
+    for c in range(n):
+        lattice[int(corners[c, 1]), int(corners[c, 0])] = c
     for a in prange(n):
         ax = corners[a, 0]
         ay = corners[a, 1]
@@ -515,26 +523,74 @@ def corner_visibility_all_pairs(blocked, clear, corners, live):
             dy = corners[b, 1] - ay
             if not _in_oct(la, dx, dy) or not _in_oct(live[b], -dx, -dy):
                 continue
+            if _through_lattice(lattice, live, ax, ay, dx, dy):
+                continue
             if not segment_blocked_fast(blocked, clear, ax, ay, corners[b, 0], corners[b, 1]):
                 bits[a, b >> 3] |= np.uint8(1 << (b & 7))
     return bits
 
 
+@njit(cache=True, inline="always")
+def through_corner(idx, lattice, live, ax, ay, dx, dy):
+    """Does the segment from lattice point (ax, ay) along the lattice vector (dx, dy) pass through
+    a corner c (strictly inside) with both directions in its live octants? Then the edges a-c and
+    c-b are in the graph whenever a-b would be (a piece of a free segment is free), and a-c-b, a
+    straight pass, is as long: a-b is left out. Along a lattice line only the corners on it are
+    read (`scan_index`), elsewhere each lattice point inside."""
+    if dx == 0.0 or dy == 0.0:
+        if dx == 0.0:  # a lattice column: corners by y
+            line, p0, p1 = int(ax), int(min(ay, ay + dy)), int(max(ay, ay + dy))
+            ptr, pos, ids, first = idx[2], idx[3], idx[4], idx[10]
+        else:
+            line, p0, p1 = int(ay), int(min(ax, ax + dx)), int(max(ax, ax + dx))
+            ptr, pos, ids, first = idx[7], idx[8], idx[9], idx[11]
+        j = first[p0 + 1, line]
+        while j < ptr[line + 1] and pos[j] < p1:
+            c = ids[j]
+            if _in_oct(live[c], dx, dy) and _in_oct(live[c], -dx, -dy):
+                return True
+            j += 1
+        return False
+    return _through_lattice(lattice, live, ax, ay, dx, dy)
+
+
+@njit(cache=True, inline="always")
+def _through_lattice(lattice, live, ax, ay, dx, dy):
+    """`through_corner` by looking up each lattice point inside the segment."""
+    ux = abs(int(dx))
+    uy = abs(int(dy))
+    while uy:  # g = gcd(|dx|, |dy|): the segment holds g - 1 lattice points inside
+        ux, uy = uy, ux % uy
+    g = ux
+    if g < 2:
+        return False
+    sx = int(dx) // g
+    sy = int(dy) // g
+    for k in range(1, g):
+        c = lattice[int(ay) + k * sy, int(ax) + k * sx]
+        if c >= 0 and _in_oct(live[c], dx, dy) and _in_oct(live[c], -dx, -dy):
+            return True
+    return False
+
+
 @njit(cache=True)
-def _is_neighbour(blocked, clear, corners, live, a, b, sure):
+def _is_neighbour(blocked, clear, idx, corners, live, lattice, a, b, sure):
     """Is candidate corner b > a a visibility-graph neighbour of a: each lies in a live octant of
-    the other, and the segment between them is free (`sure`: the scan kept a margin all the way)."""
+    the other, no corner between them makes the edge redundant (`through_corner`), and the segment
+    between them is free (`sure`: the scan kept a margin all the way)."""
     if b <= a:
         return False
     dx = corners[b, 0] - corners[a, 0]
     dy = corners[b, 1] - corners[a, 1]
     if not _in_oct(live[a], dx, dy) or not _in_oct(live[b], -dx, -dy):
         return False
+    if through_corner(idx, lattice, live, corners[a, 0], corners[a, 1], dx, dy):
+        return False
     return _visible(blocked, clear, corners[a, 0], corners[a, 1], corners[b, 0], corners[b, 1], sure)
 
 
 @njit(cache=True, parallel=True)
-def corner_neighbours(blocked, clear, idx, corners, live, cap, lo, hi):
+def corner_neighbours(blocked, clear, idx, corners, live, lattice, cap, lo, hi):
     """For each corner a in lo..hi-1, the corners b > a it sees with a segment in a live octant at
     both ends.
 
@@ -557,7 +613,7 @@ def corner_neighbours(blocked, clear, idx, corners, live, cap, lo, hi):
             m = 0
             for j in range(nc):
                 b = cands[j]
-                if _is_neighbour(blocked, clear, corners, live, a, b, sure[j]):
+                if _is_neighbour(blocked, clear, idx, corners, live, lattice, a, b, sure[j]):
                     if m < cap:
                         nb[a - lo, m] = b
                     m += 1
@@ -566,7 +622,7 @@ def corner_neighbours(blocked, clear, idx, corners, live, cap, lo, hi):
 
 
 @njit(cache=True, parallel=True)
-def corner_neighbours_of(blocked, clear, idx, corners, live, rows, offsets):
+def corner_neighbours_of(blocked, clear, idx, corners, live, lattice, rows, offsets):
     """The neighbours that `corner_neighbours` counted for corners `rows` (same rule, full lists):
     those of rows[k] at out[offsets[k]:offsets[k + 1]]."""
     n = corners.shape[0]
@@ -582,7 +638,7 @@ def corner_neighbours_of(blocked, clear, idx, corners, live, rows, offsets):
             k = offsets[r]
             for j in range(nc):
                 b = cands[j]
-                if k < offsets[r + 1] and _is_neighbour(blocked, clear, corners, live, a, b, sure[j]):
+                if k < offsets[r + 1] and _is_neighbour(blocked, clear, idx, corners, live, lattice, a, b, sure[j]):
                     out[k] = b
                     k += 1
     return out
@@ -704,12 +760,14 @@ def _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, ex, ey, stam
 
 
 @njit(cache=True, parallel=True)
-def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, lm,
-                        starts, goals, chunks, room):
+def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, ext,
+                        lm, starts, goals, chunks, room):
     """Exact any-angle shortest path length for each (start, goal) pair (cell units; inf if none).
 
     A* on the visibility graph (CSR: indptr, indices, weights) of the convex corners, going on
-    from a corner only along edges that keep the path taut there (`_taut`). The start is joined
+    from a corner only along edges that keep the path taut there (`_taut`), and along an edge that
+    cannot go on taut at its far end (`ext` False, `extendable`) only to a corner that may finish at
+    the goal (the goal's scan lists it, or a c-x-g way starts there). The start is joined
     lazily to the corners its scan lists, in increasing order of |s-c| + h(c), and only while that
     is below the best path found; whether a corner sees the goal is tested when the corner is
     settled, and only for corners the goal's scan lists.
@@ -750,7 +808,7 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
             while True:  # a pair whose heap runs out of room is searched again with more
                 q += 1
                 d = _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights,
-                              lm, starts[i, 0], starts[i, 1], goals[i, 0], goals[i, 1], q, ws, hk, hv)
+                              ext, lm, starts[i, 0], starts[i, 1], goals[i, 0], goals[i, 1], q, ws, hk, hv)
                 if d >= 0.0:
                     break
                 hk = np.empty(4 * hk.shape[0], np.float64)
@@ -760,7 +818,7 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
 
 
 @njit(cache=True, inline="always")
-def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, lm,
+def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, ext, lm,
               sx, sy, gx, gy, q, ws, hk, hv):
     """`pair_shortest_paths` for one pair, the q-th search (from 1) of its chunk, with the chunk's
     scratch ws and heap (hk, hv). Returns the length, or -1 when the heap ran out of room.
@@ -905,8 +963,8 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
             break
         for e in range(indptr[c], indptr[c + 1]):
             nb = indices[e]
-            if done[nb]:
-                continue
+            if done[nb] or not ext[e] and stamp[nb] < tag + 3 and (ng == 0 or gfirst[nb] < 0):
+                continue  # a dead end there, unless to finish at the goal
             nd = dc + weights[e]
             ox = corners[nb, 0] - cx
             oy = corners[nb, 1] - cy
@@ -915,7 +973,7 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
                     touched[nt] = nb
                     nt += 1
                 h = _bound(lm, dg, hc, nb, gx, gy, cx + ox, cy + oy)
-                if h < np.inf:
+                if nd + h < best:  # (best only falls, so a way no shorter than it never matters)
                     dist[nb] = nd
                     pred[nb] = c
                     size = _heap_set(hk, hv, pos, size, nd + h, nb)
@@ -1012,10 +1070,57 @@ def _csr(corners, a, b):
     return indptr, indices, weights
 
 
+@njit(cache=True)
+def extendable(corners, quad, indptr, indices):
+    """(E,) bool, for each directed CSR edge a->b: can a path coming in along it go on taut at b
+    along another of b's edges? A shortest path bending at b (or passing straight through it)
+    leaves it once beside each of b's two free cells (`bend_octants`), so the way on must lie in
+    the other one of those two quadrants than a. A search needs an edge that cannot go on only to
+    finish at the goal.
+
+    In b's own frame (its blocked cell towards (-1, -1)), a way in from the quadrant (+, -) can go
+    on to (-, +) only turning towards the blocked cell: the most counter-clockwise of b's edges
+    there is the one to try; from (-, +), the most clockwise one in (+, -). One thread: a pass over
+    the edges, shorter than waking the others on a busy machine."""
+    n = indptr.shape[0] - 1
+    ext = np.zeros(indices.shape[0], np.bool_)
+    best = np.zeros((n, 4))  # the extreme edge in (+, -), then in (-, +), frame coordinates
+    has = np.zeros((n, 2), np.bool_)
+    for b in range(n):
+        fx = 1.0 if quad[b] == 0 or quad[b] == 2 else -1.0  # frame = original times (fx, fy)
+        fy = 1.0 if quad[b] <= 1 else -1.0
+        for e in range(indptr[b], indptr[b + 1]):
+            w = indices[e]
+            ox = fx * (corners[w, 0] - corners[b, 0])
+            oy = fy * (corners[w, 1] - corners[b, 1])
+            k = 0 if ox >= 0.0 and oy <= 0.0 else 1
+            if not has[b, k]:
+                has[b, k] = True
+                best[b, 2 * k] = ox
+                best[b, 2 * k + 1] = oy
+                continue
+            cr = best[b, 2 * k] * oy - best[b, 2 * k + 1] * ox
+            if (k == 0 and cr < 0.0) or (k == 1 and cr > 0.0):  # (+, -): clockwise; (-, +): counter-
+                best[b, 2 * k] = ox
+                best[b, 2 * k + 1] = oy
+    for a in range(n):
+        for e in range(indptr[a], indptr[a + 1]):
+            b = indices[e]
+            fx = 1.0 if quad[b] == 0 or quad[b] == 2 else -1.0
+            fy = 1.0 if quad[b] <= 1 else -1.0
+            ix = fx * (corners[b, 0] - corners[a, 0])  # the way in, in b's frame
+            iy = fy * (corners[b, 1] - corners[a, 1])
+            k = 1 if -ix >= 0.0 and -iy <= 0.0 else 0  # the quadrant other than a's
+            if has[b, k]:
+                ext[e] = _taut(0, ix, iy, best[b, 2 * k], best[b, 2 * k + 1])
+    return ext
+
+
 # --- the whole graph ------------------------------------------------------------------------------
 class VisibilityGraph:
     """Convex corners (C, 2) in cells, their quadrants, octant masks, a lattice index (H+1, W+1;
-    -1 where no corner), what their scans read, and the graph among them (CSR)."""
+    -1 where no corner), what their scans read, the graph among them (CSR) and which of its directed
+    edges can go on taut (`ext`, `extendable`)."""
 
     def __init__(self, blocked: np.ndarray, clear: np.ndarray, region: np.ndarray | None = None):
         self.blocked, self.clear = blocked, clear
@@ -1028,24 +1133,28 @@ class VisibilityGraph:
         n = len(corners)
         if not n:
             self.indptr, self.indices, self.weights = np.zeros(1, np.int64), np.zeros(0, np.int64), np.zeros(0)
+            self.ext = np.zeros(0, np.bool_)
             return
         # in blocks of corners, so that room for many neighbours per corner costs little memory
         cap, block = NEIGHBOUR_ROOM, CORNER_BLOCK
         a_parts, b_parts = [], []
         for lo in range(0, n, block):
-            nb, count = corner_neighbours(blocked, clear, idx, corners, narrow, cap, lo, min(n, lo + block))
+            nb, count = corner_neighbours(blocked, clear, idx, corners, narrow, self.lattice, cap, lo,
+                                          min(n, lo + block))
             rows = np.repeat(np.arange(lo, lo + len(count)), np.minimum(count, cap))
             b = nb[np.arange(cap)[None, :] < np.minimum(count, cap)[:, None]].astype(np.int64)
             over = np.flatnonzero(count > cap)
             if len(over):
                 keep = count[rows - lo] <= cap
                 offsets = np.r_[0, np.cumsum(count[over])].astype(np.int64)
-                extra = corner_neighbours_of(blocked, clear, idx, corners, narrow, over + lo, offsets)
+                extra = corner_neighbours_of(blocked, clear, idx, corners, narrow, self.lattice, over + lo,
+                                              offsets)
                 rows = np.r_[rows[keep], np.repeat(over + lo, count[over])]
                 b = np.r_[b[keep], extra.astype(np.int64)]
             a_parts.append(rows)
             b_parts.append(b)
         self.indptr, self.indices, self.weights = _csr(corners, np.concatenate(a_parts), np.concatenate(b_parts))
+        self.ext = extendable(corners, quad, self.indptr, self.indices)
 
     @property
     def csr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -1056,8 +1165,8 @@ class VisibilityGraph:
         inf for a pair whose start or goal is not in free space."""
         starts, goals = np.ascontiguousarray(starts, np.float64), np.ascontiguousarray(goals, np.float64)
         out = pair_shortest_paths(self.blocked, self.clear, self.idx, self.corners, self.quad, self.narrow,
-                                  self.wide, self.lattice, self.indptr, self.indices, self.weights, lm, starts, goals,
-                                  4 * numba.get_num_threads(), HEAP_ROOM)
+                                  self.wide, self.lattice, self.indptr, self.indices, self.weights, self.ext, lm,
+                                  starts, goals, 4 * numba.get_num_threads(), HEAP_ROOM)
         out[outside_free_space(self.blocked, starts) | outside_free_space(self.blocked, goals)] = np.inf
         return out
 
