@@ -36,6 +36,7 @@ or ground truth when run with `poses="gt"`) and range data are used.
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 from collections import deque
@@ -90,6 +91,9 @@ class LocalGridParams:
     track_sigmas: float = param(3.0, "tracking searches the scan's pose over this many standard deviations of the "
                                 "predicted pose (correlative search, then Gauss-Newton; 0: Gauss-Newton only)")
     track_max_jump: float = param(0.3, "a tracking correction larger than this (m, or 10x it in rad) is not trusted")
+    track_recover: bool = param(True, "a good match beyond the window or the filter's gate widens the prediction by "
+                                "its miss and is searched for again; taken when no rival fits as well "
+                                "(see docs/localgrid.md)")
     carry_frames: int = param(45, "a new location's grid starts with this many of the latest frames, integrated in its frame")
     carry_scale: float = param(0.5, "and with its predecessor's log-odds times this (resampled: blurs a little)")
     trust_chain: float = param(4.0, "locations joined by constraints shorter than this are switched to without a loop test, m")
@@ -191,7 +195,8 @@ class LocalGridMapper(Mapper):
         self._pending: deque = deque(maxlen=16)
         self._graph: TopoGraph | None = None
         self.stats = {"frames": 0, "tracked": 0, "loop_tries": 0, "loops": 0, "loops_dropped": 0, "switches": 0,
-                      "bridges": 0, "global_tries": 0, "loops_global": 0, "loops_pending": 0, "loops_paired": 0}
+                      "bridges": 0, "global_tries": 0, "loops_global": 0, "loops_pending": 0, "loops_paired": 0,
+                      "track_unmatched": 0, "track_refused": 0, "track_recovered": 0}
 
     def _new_filter(self) -> PoseFilter | ModeFilter:
         p = self.params
@@ -275,9 +280,10 @@ class LocalGridMapper(Mapper):
             loc.field_version = loc.grid.version
         return loc.field
 
-    def _track(self, i: int, pts: np.ndarray) -> bool:
+    def _track(self, i: int, pts: np.ndarray, recover: bool = True) -> bool:
         """Match `pts` on location i's grid from the filter's pose and fuse the match; False when
-        there is no usable match (the prediction stands)."""
+        there is no usable match (the prediction stands). `recover`: a good match the filter
+        refuses may be searched for again (`_recover`)."""
         p = self.params
         if len(pts) < 10 or self.locs[i].grid.version < 2:
             return False
@@ -292,17 +298,52 @@ class LocalGridMapper(Mapper):
             max_jump = max(max_jump, window[0] + 0.1)
         jump = math.hypot(pose[0] - pred[0], pose[1] - pred[1])
         turn = abs(wrap(pose[2] - pred[2]))
-        if cnt < 0.4 * len(pts) or rms >= p.track_max_rms or jump >= max_jump or turn >= 10 * p.track_max_jump:
+        if cnt < 0.4 * len(pts) or rms >= p.track_max_rms:
+            self.stats["track_unmatched"] += 1
             return False
         # a loose fit (sparse or noisy returns) is trusted less
         loose = max(1.0, rms / 0.03)
         cov = np.diag([p.match_noise_xy ** 2, p.match_noise_xy ** 2, p.match_noise_yaw ** 2]) * loose ** 2
         if p.match_cov:
             cov = cov + match_covariance(field, pts, pose, p.resolution, 3 * p.resolution, rivals)
-        if not self.filter.correct(pose, cov):
-            return False
+        # a good fit beyond the window or the filter's gate: the prediction, or the match, is wrong
+        if jump >= max_jump or turn >= 10 * p.track_max_jump or not self.filter.correct(pose, cov):
+            self.stats["track_refused"] += 1
+            if not (recover and self._recover(field, pts, pred, pose, cov)):
+                return False
+            self.stats["track_recovered"] += 1
         self.stats["tracked"] += 1
         return True
+
+    def _recover(self, field: np.ndarray, pts: np.ndarray, pred: np.ndarray, pose: np.ndarray,
+                 cov: np.ndarray) -> bool:
+        """A match good by its own evidence (inliers, rms) that the filter's gate refused: the
+        prediction was over-confident (an odometry error beyond its noise model, as a slip in a
+        turn). The filter's covariance is widened by the measured innovation, the window that
+        spans is searched again, and the fit the widened prediction supports is fused, unless
+        another fit in that window, apart from it, scores `loop_ambiguity` of it (a corridor's or
+        a repeated room's rival) or it is poor; else the filter stays as it was. True: fused."""
+        p = self.params
+        if not p.track_recover or p.track_sigmas <= 0:
+            return False
+        before = copy.deepcopy(self.filter)
+        self.filter.widen(pose, p.track_sigmas)
+        window = self._track_window() or (3 * p.resolution, 3 * p.resolution / (0.5 * p.max_range))
+        local = refine(field, pts, pred, p.resolution, 0.3, 12, _NO_PRIOR)
+        (fit, rms, cnt), others = self._track_search(field, pts, pred, window, local)
+        score = functools.partial(self._score, field, pts)
+        own = score(fit)
+        rival = any(score(o) >= p.loop_ambiguity * own for o in others
+                    if math.hypot(o[0] - fit[0], o[1] - fit[1]) >= 0.3 or abs(wrap(o[2] - fit[2])) >= math.radians(5))
+        if rival or cnt < 0.4 * len(pts) or rms >= p.track_max_rms or not self.filter.correct(fit, cov):
+            self.filter = before
+            return False
+        return True
+
+    def _score(self, field: np.ndarray, pts: np.ndarray, pose: np.ndarray) -> float:
+        """The correlative search's score of one pose (mean likelihood of the points)."""
+        return search(field, pts, pose, res=self.params.resolution, xy_window=0.0, yaw_window=0.0, xy_step=0.1,
+                      yaw_step=0.01, sigma=0.1, peaks=1, separation=0.3, yaw_separation=0.1)[0][1]
 
     def _track_window(self) -> tuple[float, float] | None:
         """The (xy, yaw) half-window the prediction's uncertainty spans (track_sigmas standard
@@ -371,8 +412,14 @@ class LocalGridMapper(Mapper):
         if parent is not None:
             d = float(np.hypot(rel[0], rel[1]))
             sxy, syaw = 0.01 + 0.02 * d, 0.002 + 0.005 * d
-            # the tracked pose's own uncertainty in the parent's frame (the filter's), over a floor
-            full = None if cov is None else cov + np.diag([0.01 ** 2, 0.01 ** 2, 0.002 ** 2])
+            if cov is None:
+                full = None
+            elif p.match_cov:
+                # the tracked pose's own uncertainty in the parent's frame (the filter's), over a floor
+                full = cov + np.diag([0.01 ** 2, 0.01 ** 2, 0.002 ** 2])
+            else:
+                # the fixed share, and what the pose's uncertainty grew by on odometry alone
+                full = np.diag([sxy ** 2, sxy ** 2, syaw ** 2]) + cov
             self._constrain(parent, i, rel, sxy, syaw, loop=False, cov=full)
         self.cur = i
         self._clear = None
@@ -474,7 +521,8 @@ class LocalGridMapper(Mapper):
         """Attach to location j (joined by a short chain), refining the pose on j's grid."""
         old = self.rel.copy()
         self.filter.reframe(between(self.poses[self.cur], self.poses[j]))
-        self._track(j, pts)
+        # no recovery: here the prediction is the pose graph's, whose errors loop closure corrects
+        self._track(j, pts, recover=False)
         key = (min(self.cur, j), max(self.cur, j))
         if key not in self._links:
             z = compose(old, inverse(self.rel))
@@ -488,8 +536,18 @@ class LocalGridMapper(Mapper):
         self.stats["switches"] += 1
 
     def _link_cov(self) -> np.ndarray | None:
-        """The tracked pose's covariance, which a new location's link takes with `match_cov` (else None)."""
-        return self.filter.pose_cov.copy() if self.params.match_cov else None
+        """What a new location's link takes beyond its fixed share of the link's length: with
+        `match_cov` the tracked pose's covariance (the filter's); else what the filter's covariance
+        grew by since its last match (None where nothing), so that a link made from an untracked
+        pose (odometry alone, as across a gap in the scans) is as uncertain as the filter says."""
+        if self.params.match_cov:
+            return self.filter.pose_cov.copy()
+        grown = self.filter.unmatched
+        if not grown.any():
+            return None
+        # the growth's positive part (the prediction also turns the old uncertainty)
+        w, v = np.linalg.eigh(0.5 * (grown + grown.T))
+        return (v * np.maximum(w, 0.0)) @ v.T
 
     def _new_from(self, t: float) -> None:
         """A new location at the last pose with a clear way back to the current one."""

@@ -53,6 +53,8 @@ class PoseFilter:
         self.pose = np.zeros(3)
         self.bias = np.zeros(2)
         self.cov = np.diag([0.0, 0.0, 0.0, bias_v0 ** 2, bias_w0 ** 2])
+        # (3, 3) what the pose's covariance grew by since the last fused match (odometry alone)
+        self.unmatched = np.zeros((3, 3))
 
     @property
     def pose_cov(self) -> np.ndarray:
@@ -81,7 +83,9 @@ class PoseFilter:
         q[2, 2] = syaw ** 2
         q[3, 3] = self.bias_walk_v ** 2 * dt
         q[4, 4] = self.bias_walk_w ** 2 * dt
+        before = self.cov[:3, :3].copy()
         self.cov = f @ self.cov @ f.T + q
+        self.unmatched += self.cov[:3, :3] - before
 
     def correct(self, z: np.ndarray, cov: np.ndarray, gate: float = 5.0) -> bool:
         """Fuse a matched pose `z` with covariance `cov` (3, 3); refused (False) when it lies beyond
@@ -99,6 +103,7 @@ class PoseFilter:
         self.bias = self.bias + dx[3:]
         self.cov = (np.eye(5) - k @ h) @ self.cov
         self.cov = 0.5 * (self.cov + self.cov.T)
+        self.unmatched = np.zeros((3, 3))
         return True
 
     def innovation(self, z: np.ndarray, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -107,6 +112,13 @@ class PoseFilter:
         y[2] = wrap(y[2])
         return y, self.cov[:3, :3] + cov
 
+    def widen(self, z: np.ndarray, sigmas: float = 1.0) -> None:
+        """Add the outer product of the innovation of a match `z` over `sigmas` squared to the
+        pose's covariance: the prediction missed by that much, beyond its noise model, so that the
+        match lies within `sigmas` standard deviations of it."""
+        y, _ = self.innovation(z, np.zeros((3, 3)))
+        self.cov[:3, :3] += np.outer(y, y) / sigmas ** 2
+
     def reframe(self, frame: np.ndarray) -> None:
         """Express the pose in another location's frame, whose pose in the current frame is `frame`."""
         self.pose = between(frame, self.pose)
@@ -114,6 +126,7 @@ class PoseFilter:
         j = np.eye(5)
         j[:2, :2] = [[c, -s], [s, c]]
         self.cov = j @ self.cov @ j.T
+        self.unmatched = j[:3, :3] @ self.unmatched @ j[:3, :3].T
 
     def reset(self, pose: np.ndarray, sigma_xy: float, sigma_yaw: float) -> None:
         """A new pose from a match in another frame (a loop closure); the biases are kept."""
@@ -121,6 +134,7 @@ class PoseFilter:
         self.cov[:3, :] = 0.0
         self.cov[:, :3] = 0.0
         self.cov[:3, :3] = np.diag([sigma_xy ** 2, sigma_xy ** 2, sigma_yaw ** 2])
+        self.unmatched = np.zeros((3, 3))
 
 
 class ModeFilter:
@@ -136,6 +150,11 @@ class ModeFilter:
         self.mu = np.array([0.5, 0.5])
         self.trans = np.array([[stay, 1 - stay], [1 - stay, stay]])
         self.pose = biased.pose.copy()
+
+    @property
+    def unmatched(self) -> np.ndarray:
+        """(3, 3) what the pose's covariance grew by since the last fused match, by mode probability."""
+        return sum(w * m.unmatched for w, m in zip(self.mu, self.models))
 
     @property
     def pose_cov(self) -> np.ndarray:
@@ -195,6 +214,12 @@ class ModeFilter:
             self.mu /= self.mu.sum()
         self._combine()
         return True
+
+    def widen(self, z: np.ndarray, sigmas: float = 1.0) -> None:
+        """`PoseFilter.widen` in each mode, by its own innovation."""
+        for m in self.models:
+            m.widen(z, sigmas)
+        self._combine()
 
     def reframe(self, frame: np.ndarray) -> None:
         for m in self.models:
