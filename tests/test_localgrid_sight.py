@@ -84,55 +84,6 @@ def test_the_room_seen_through_a_door_gets_a_vertex_its_places_see():
     assert len(out) == 1  # one vertex for the room (114 places failed before), not one per place
 
 
-def hall(x, y):
-    """A corridor 1.3 m wide (x in [-4.5, 0.2], y in [0.6, 1.9]) that opens into a 4 x 4 m room
-    (x in [0, 4], y in [-2, 2]); walls all round."""
-    corr = (x >= -4.5) & (x <= 0.2) & (y >= 0.6) & (y <= 1.9)
-    room = (x >= 0) & (x <= 4) & (y >= -2) & (y <= 2)
-    return ~(corr | room)
-
-
-def test_a_room_seen_through_its_door_from_afar_is_hosted_by_the_location_that_saw_into_it():
-    """The one location 3.5 m down the corridor: every place of the room is farther from it than
-    `satellite_range` (3 m here), yet its grid saw into the room through the door with the robot's
-    width. Before: 136 of the room's places have that location as nearest vertex, hidden behind the
-    door's sides. After: one vertex in the room, owned by the location, which sees it in a straight
-    line, and every place sees its nearest vertex."""
-    import dataclasses
-
-    poses = np.array([[-3.5, 1.25, 0.0]])
-    p, grids, field_of = world_of(hall, poses, n=320)
-    p = dataclasses.replace(p, satellite_range=3.0)
-    pts = places(hall, (-4.25, -1.75), (3.75, 1.75))
-    room = pts[:, 0] >= 0.0
-    assert np.hypot(pts[room, 0] + 3.5, pts[room, 1] - 1.25).min() > p.satellite_range
-    before = nearest_hidden(hall, pts, poses[:, :2])
-    assert before.sum() == before[room].sum() == 136
-    out = sight_vertices(poses[:, :2], [0], poses, grids, field_of, p)
-    assert len(out) == 1 and out[0][0] == 0
-    assert out[0][1].tolist() == [1.0, 1.0]
-    assert not hidden(hall, poses[:, :2], out[0][1][None]).any()
-    assert not nearest_hidden(hall, pts, np.vstack([poses[:, :2], out[0][1]])).any()
-
-
-def test_a_far_vertex_is_refused_where_another_location_saw_its_way_blocked():
-    """As above, and a second location, 1.5 m nearer the room, whose grid saw the door closed (a
-    door shut on another visit): no vertex stands in the room, since the only location that saw
-    into it is farther than `satellite_range` and the other grid holds an obstacle on its way."""
-    import dataclasses
-
-    def closed(x, y):
-        return hall(x, y) | ((x >= 0.0) & (x <= 0.2))
-
-    poses = np.array([[-3.5, 1.25, 0.0], [-2.0, 1.25, 0.0]])
-    p, grids, field_of = world_of(hall, poses, n=320)
-    grids[1] = grid_of(closed, poses[1], 320)
-    p = dataclasses.replace(p, satellite_range=3.0)
-    assert blocked_elsewhere(poses[0, :2], np.array([1.0, 1.0]), poses, grids, p.robot_radius, p)
-    out = sight_vertices(poses[:, :2], [0, 1], poses, grids, field_of, p)
-    assert all(xy[0] < 0.0 for _, xy in out)
-
-
 def corridor(x, y):
     """An L-shaped corridor 1.2 m wide: x in [0, 6] at y in [0, 1.2], then y in [0, 6] at x in [4.8, 6]."""
     arm1 = (x >= 0) & (x <= 6) & (y >= 0) & (y <= 1.2)

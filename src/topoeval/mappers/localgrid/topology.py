@@ -189,13 +189,10 @@ def sight_vertices(vertex_xy: np.ndarray, vertex_owner: np.ndarray, poses: np.nd
     fixes the most failing places net of those it would take from a vertex they see. Where no
     single vertex gains (a thin wall with a nearer vertex on its far side), a pair is tried: the
     vertex, and a second one for the places it would take, nearer to them than it. A vertex stands
-    only where a location sees it in a straight line over cells observed free for the robot's
-    whole width (`seen_of`, see `observed_room`; its owner), as far as the places reach: a room
-    seen from afar through its door is hosted by the location that saw into it, not only by one
-    within `satellite_range`, where no location's grid saw an obstacle on that way
-    (`blocked_elsewhere`). Two vertices must gain at least two places, as two single ones
-    would. A cluster no vertex helps is left, so the loop ends. Open space, whose nearest vertex
-    is in sight, gets none.
+    only where a location within `satellite_range` sees it in a straight line over cells observed
+    free for the robot's whole width (`seen_of`, see `observed_room`; its owner). Two vertices
+    must gain at least two places, as two single ones would. A cluster no vertex helps is left,
+    so the loop ends. Open space, whose nearest vertex is in sight, gets none.
     """
     vxy = np.asarray(vertex_xy, np.float64).reshape(-1, 2)
     if len(poses) == 0 or len(vxy) == 0:
@@ -250,9 +247,8 @@ def _disk_free(logodds, free, radius):  # pragma: no cover - compiled
 class _Places:
     """The lattice of places the sight rule tests. Per place: `pts` (map-frame xy), `judge` (the
     nearest location that saw it free), `room` (its distance to an obstacle there, m), `host` (the
-    nearest location that sees it over observed free cells with the robot's clearance, as far as
-    its grid and the laser reach: the owner a vertex there gets, -1 if none) and `depth` (its room
-    in the host's grid)."""
+    nearest location within `satellite_range` that sees it over observed free cells with the
+    robot's clearance: the owner a vertex there gets, -1 if none) and `depth` (its room in the host's grid)."""
 
     def __init__(self, poses: np.ndarray, grids: Sequence[LocalGrid], field_of: Callable[[int], np.ndarray],
                  seen_of: Callable[[int], np.ndarray], p) -> None:
@@ -286,7 +282,7 @@ class _Places:
             own_d[rows[better], cols[better]] = d[better]
             own[rows[better], cols[better]] = i
             room_of[rows[better], cols[better]] = depth_i[better]
-            near = d < host_d[rows, cols]  # any location whose grid holds the place may host it
+            near = (d <= p.satellite_range) & (d < host_d[rows, cols])
             if near.any():
                 ok = clear_from_centre(g.logodds, seen_of(i), cells[near], p.robot_radius, p.free_threshold)
                 r, c = rows[near][ok], cols[near][ok]
@@ -308,9 +304,8 @@ class _SightGreedy:
                  grids: Sequence[LocalGrid], p) -> None:
         from scipy.spatial import cKDTree
 
-        self.pl, self.grids, self.p, self.poses = places, grids, p, poses
+        self.pl, self.grids, self.p = places, grids, p
         self.n = len(poses)
-        self.clear_way: dict[int, bool] = {}  # per place: no grid saw an obstacle on its host's way to it
         self.inv = np.array([inverse(q) for q in poses])
         self.res, self.half = grids[0].resolution, grids[0].n / 2.0
         pts = places.pts
@@ -378,8 +373,7 @@ class _SightGreedy:
         votes = np.bincount(np.concatenate([np.asarray(q, np.int64) for q in near]), minlength=len(pl.pts))
         votes[pl.host < 0] = 0
         cands = np.flatnonzero(votes)
-        cands = [c for c in cands[np.lexsort((-pl.depth[cands], -votes[cands]))].tolist() if self.hostable(c)]
-        cands = np.asarray(cands[:_TRIES], np.int64)
+        cands = cands[np.lexsort((-pl.depth[cands], -votes[cands]))[:_TRIES]]
         sels = [self.taken_by(c) for c in cands.tolist()]
         lens = [len(q) for q in sels]
         every = np.concatenate(sels) if sels else np.zeros(0, np.int64)
@@ -390,17 +384,6 @@ class _SightGreedy:
             gain = int(np.sum(self.failing[sel] & ok)) - int(np.sum(~self.failing[sel] & ~ok))
             out.append((gain, c, sel, ok))
         return out
-
-    def hostable(self, c: int) -> bool:
-        """Place c's host is within `satellite_range` of it, or no location's grid that holds the
-        way from the host to it saw an obstacle on it (`blocked_elsewhere`): farther out, a place
-        rests on a view that tracking error smears, and another visit's view of the way counts."""
-        if c not in self.clear_way:
-            h = int(self.pl.host[c])
-            a, b = self.poses[h, :2], self.pl.pts[c]
-            self.clear_way[c] = bool(np.hypot(*(b - a)) <= self.p.satellite_range) or \
-                not blocked_elsewhere(a, b, self.poses, self.grids, self.p.robot_radius, self.p)
-        return self.clear_way[c]
 
     def add(self, c: int, sel: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Put a vertex at place c, nearest to `sel` (whether they see it: `ok`); returns what it changed."""
