@@ -1,6 +1,7 @@
 """`localgrid` loop-closure verification on a grid smeared by tracking drift: the scans made at the
 current location (each with its own sharp pose) judge free space where the smeared grid cannot,
-and a wrong place is still refused."""
+and a wrong place is still refused; inside the search region, a match beyond the window waits for
+a second closure instead of being refused."""
 
 from __future__ import annotations
 
@@ -161,3 +162,23 @@ def test_verify_keeps_the_grid_s_pose():
     found = verify(*_smeared(), rel, *target, rel.copy(), 0.5, 0.1, P, sharp)
     assert found is not None and np.allclose(found[0], m["pose"]) and found[1] is None
     assert verify(*_smeared(), rel, *target, rel.copy(), 0.5, 0.1, P, None) is None
+
+
+def test_verify_near_hands_back_a_match_beyond_the_window_to_wait(monkeypatch):
+    """A match that passes every check but lies beyond the window is not refused inside the search
+    region: it comes back marked to wait for a second closure. Place recognition (`verify`) still
+    refuses it, and a match beyond the window that fails another check is refused either way."""
+    from topoeval.mappers.localgrid import loop_closure
+    from topoeval.mappers.localgrid.loop_closure import verify, verify_near
+
+    good = {"pose": np.array([1.0, 2.0, 0.1]), "cov": None, "overlap": 0.9, "inliers": 0.9, "contradiction": 0.05,
+            "back": 0.1, "rival": 0.5, "outside": False, "recent": None}
+    args = (None, None, np.zeros(3), None, None, np.zeros(3), 0.5, 0.1, P)
+    for m, near, anywhere in [(good, False, True), ({**good, "outside": True}, True, None),
+                              ({**good, "outside": True, "rival": 0.95}, None, None),
+                              ({**good, "outside": True, "contradiction": 0.3}, None, None), (None, None, None)]:
+        monkeypatch.setattr(loop_closure, "measure", lambda *a, m=m: m)
+        found = verify_near(*args)
+        assert (found is None) if near is None else (found[2] is near and found[0] is m["pose"])
+        found = verify(*args)
+        assert (found is None) if anywhere is None else found[0] is m["pose"]

@@ -18,6 +18,11 @@ points, more context), and the match is consistent when the grid or these scans 
 contradiction either way (the grid may be smeared; a few scans may see a door the target saw
 closed). The pose stays the grid's match: a few scans, refined without the grid's context, may
 turn it (by 0.05-0.09 rad on the real logs).
+
+Inside the pose graph's search region (`verify_near`), a match that passes every check but lies
+beyond the window (capped at `loop_gate_max` where the graph's uncertainty is larger) is not
+refused: it is handed back to wait for a second closure that agrees with it (pairwise
+consistency in the mapper), as a match found by place recognition far from the prediction is.
 """
 
 from __future__ import annotations
@@ -192,3 +197,18 @@ def verify(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGri
     matches it uniquely, else None (`sharp` as in `measure`)."""
     m = measure(cur, cur_field, rel, tgt, tgt_field, center, gate, yaw_gate, p, sharp)
     return (m["pose"], m["cov"]) if accepted(m, p) else None
+
+
+def verify_near(cur: LocalGrid, cur_field: np.ndarray, rel: np.ndarray, tgt: LocalGrid, tgt_field: np.ndarray,
+                center: np.ndarray, gate: float, yaw_gate: float, p,
+                sharp: tuple | None = None) -> tuple[np.ndarray, np.ndarray, bool] | None:
+    """`verify` for a candidate inside the pose graph's search region: (pose, covariance, wait),
+    else None. wait is True for a match that passes every check but lies beyond the window: the
+    window is where the prediction puts the robot (capped), so such a match is not used on its own
+    but only once a second closure agrees with it."""
+    m = measure(cur, cur_field, rel, tgt, tgt_field, center, gate, yaw_gate, p, sharp)
+    if accepted(m, p):
+        return m["pose"], m["cov"], False
+    if m is not None and m["outside"] and accepted({**m, "outside": False}, p):
+        return m["pose"], m["cov"], True
+    return None
