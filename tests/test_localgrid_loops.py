@@ -99,3 +99,27 @@ def test_the_tracker_finds_a_heading_a_radian_off():
     m.filter.pose = pred.copy()
     m._track(0, pts)
     assert math.hypot(*m.rel[:2]) < 0.05 and abs(wrap(m.rel[2])) < 0.02
+
+
+def test_a_match_beyond_the_window_waits_even_where_the_graph_agrees(monkeypatch):
+    """A closure the pose graph's prediction agrees with is used at once; the same match marked
+    `wait` (beyond the search window) waits for a second closure, and is used with one."""
+    from topoeval.mappers import get_mapper
+
+    mapper = get_mapper("localgrid")
+    mapper.poses = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]])
+    used = []
+    monkeypatch.setattr(mapper, "_agrees", lambda err, cov: True)
+    monkeypatch.setattr(mapper, "_accept_loop", lambda closures: used.append(closures) or True)
+    monkeypatch.setattr(mapper, "_partner", lambda c, d, z: None)
+    cov = np.diag([0.01, 0.01, 0.001])
+    rel_j = np.array([3.0, 0.0, 0.0])
+    mapper.cur = 1
+    assert not mapper._take_loop(0, rel_j, None, cov, wait=True)
+    assert len(mapper._pending) == 1 and not used and mapper.cur == 1
+    waiting = mapper._pending[0]
+    monkeypatch.setattr(mapper, "_partner", lambda c, d, z: waiting)
+    assert mapper._take_loop(0, rel_j, None, cov, wait=True)
+    assert len(used[0]) == 2 and used[0][0] is waiting and not mapper._pending and mapper.stats["loops_paired"] == 1
+    mapper.cur = 1
+    assert mapper._take_loop(0, rel_j, None, cov) and len(used[1]) == 1

@@ -48,7 +48,7 @@ from ...graph import TopoGraph
 from ..base import Mapper, MapperFrame, check, param
 from .topology import build_graph
 from .grid import LocalGrid, segment_check, thin
-from .loop_closure import best_rotation, descriptor, recent_grid, similarity, verify
+from .loop_closure import best_rotation, descriptor, recent_grid, similarity, verify, verify_near
 from .matching import distance_field, fit_cost, match_covariance, refine, search
 from .pose_graph import (Constraint, between, chain_covariance, chain_lengths, chain_tree, compose, inverse,
                          inverse_covariance, optimize, rotate_covariance, transform, wrap)
@@ -599,10 +599,10 @@ class LocalGridMapper(Mapper):
             sim = np.array([similarity(query, self._descriptor(int(j))) for j in cand])
             for j in cand[np.argsort(-sim, kind="stable")][:p.loop_candidates].tolist():
                 self.stats["loop_tries"] += 1
-                found = verify(self.locs[self.cur].grid, self._field(self.cur), self.rel, self.locs[j].grid,
-                               self._field(j), between(self.poses[j], robot), float(gate[j]), float(yaw_gate[j]), p,
-                               sharp())
-                if found is not None and self._take_loop(j, *found, cov[j]):
+                found = verify_near(self.locs[self.cur].grid, self._field(self.cur), self.rel, self.locs[j].grid,
+                                    self._field(j), between(self.poses[j], robot), float(gate[j]), float(yaw_gate[j]),
+                                    p, sharp())
+                if found is not None and self._take_loop(j, found[0], found[1], cov[j], wait=found[2]):
                     return True
         if not need_new or p.loop_global == 0:
             return False
@@ -634,10 +634,11 @@ class LocalGridMapper(Mapper):
         return g, distance_field(g.logodds, p.occupied_threshold, p.resolution, 1.0)
 
     def _take_loop(self, j: int, rel_j: np.ndarray, match_cov: np.ndarray, cov_j: np.ndarray,
-                   global_: bool = False) -> bool:
+                   global_: bool = False, wait: bool = False) -> bool:
         """Use a verified match of the robot in location j's frame (`match_cov` its covariance): at
-        once when the pose graph's prediction agrees with it, else only once a second match agrees
-        with it (pairwise consistency), and in both cases only if the optimised graph agrees with it."""
+        once when the pose graph's prediction agrees with it (and not `wait`: a match beyond the
+        search window), else only once a second match agrees with it (pairwise consistency), and
+        in both cases only if the optimised graph agrees with it."""
         p = self.params
         z = compose(self.rel, inverse(rel_j))
         pred = between(self.poses[self.cur], self.poses[j])
@@ -645,7 +646,7 @@ class LocalGridMapper(Mapper):
         if p.match_cov:
             # the match's own uncertainty, as that of j's pose seen from the robot, in the current frame
             z_cov = z_cov + rotate_covariance(inverse_covariance(rel_j, match_cov), self.rel[2])
-        if self._agrees(between(pred, z), cov_j + z_cov + self.filter.pose_cov):
+        if not wait and self._agrees(between(pred, z), cov_j + z_cov + self.filter.pose_cov):
             added = [(self.cur, j, z, z_cov)]
         else:
             partner = self._partner(self.cur, j, z)
