@@ -182,3 +182,21 @@ def test_verify_near_hands_back_a_match_beyond_the_window_to_wait(monkeypatch):
         assert (found is None) if near is None else (found[2] is near and found[0] is m["pose"])
         found = verify(*args)
         assert (found is None) if anywhere is None else found[0] is m["pose"]
+
+
+def test_verify_near_on_a_real_grid_waits_for_a_match_that_slid_out_of_the_window():
+    """The same room as the current grid and the target's, the map putting the robot 0.8 m off
+    the truth and the window 0.5 m (and its 0.2 m margin): the match slides back to the truth,
+    beyond the window, and passes every other check. Inside the search region it waits for a
+    second closure; place recognition refuses it. 0.6 m off, it lies inside and is used at once."""
+    from test_localgrid_loops import _room
+    from topoeval.mappers.localgrid.loop_closure import verify, verify_near
+
+    p = LocalGridParams(grid_radius=3.0)
+    g = _room()
+    field = distance_field(g.logodds, p.occupied_threshold, p.resolution, 1.0)
+    found = verify_near(g, field, np.zeros(3), g, field, np.array([0.8, 0.0, 0.0]), 0.5, 0.1, p)
+    assert found is not None and found[2] is True and np.allclose(found[0], 0.0, atol=1e-3)
+    assert verify(g, field, np.zeros(3), g, field, np.array([0.8, 0.0, 0.0]), 0.5, 0.1, p) is None
+    found = verify_near(g, field, np.zeros(3), g, field, np.array([0.6, 0.0, 0.0]), 0.5, 0.1, p)
+    assert found is not None and found[2] is False and np.allclose(found[0], 0.0, atol=1e-3)
