@@ -7,10 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from test_mapper_localgrid import _mapper_seeing
 from topoeval.mappers import get_mapper
-from topoeval.mappers.localgrid.grid import LocalGrid
-from topoeval.mappers.localgrid.mapper import _Location
-from topoeval.mappers.localgrid.pose_graph import inverse, transform
+from topoeval.mappers.localgrid.matching import score, search
 from topoeval.mappers.localgrid.tracking import PoseFilter
 
 
@@ -37,14 +36,7 @@ def _comb() -> np.ndarray:
 def _mapper_on(room: np.ndarray, **params):
     """A mapper with one location whose grid is `room`, the robot at its centre, and the scan of
     the walls the robot sees from there (within 2.5 m)."""
-    m = get_mapper("localgrid", grid_radius=3.0, **params)
-    g = LocalGrid(120, 0.05)
-    g.logodds[:] = room
-    g.version = 5
-    m.locs, m.poses, m.cur = [_Location(g, 0.0)], np.zeros((1, 3)), 0
-    walls = g.obstacle_points(0.6, 0.1)
-    pts = walls[np.hypot(walls[:, 0], walls[:, 1]) < 2.5]
-    return m, pts
+    return _mapper_seeing(room, np.zeros(3), **params)
 
 
 def _wrong_turn(m, turn: float) -> None:
@@ -54,6 +46,16 @@ def _wrong_turn(m, turn: float) -> None:
         f.pose = np.zeros(3)
         f.cov[:3, :3] = np.diag([0.02 ** 2, 0.02 ** 2, 0.017 ** 2])
     m.filter.predict(np.array([0.0, 0.0, turn]), 0.1)
+
+
+def _state(f) -> dict:
+    """Everything a `ModeFilter` holds: mode probabilities, combined pose, each mode's pose, biases,
+    covariance and its growth since the last match."""
+    out = {"mu": f.mu.copy(), "pose": f.pose.copy()}
+    for k, m in enumerate(f.models):
+        out.update({f"{k}.pose": m.pose.copy(), f"{k}.bias": m.bias.copy(), f"{k}.cov": m.cov.copy(),
+                    f"{k}.grown": m.grown.copy()})
+    return out
 
 
 def test_widen_adds_the_innovation_squared_so_the_match_is_within_one_sigma():
@@ -83,6 +85,13 @@ def test_a_wrong_turn_of_the_odometry_is_tracked_with_recovery_and_lost_without(
     # the filter's own uncertainty stays about the match's, not the miss's
     assert np.sqrt(m.filter.pose_cov[2, 2]) < 0.02
 
+    # a wider search (track_sigmas past the filter's gate) recovers it as well
+    m, pts = _mapper_on(_corner(), track_sigmas=6.0)
+    _wrong_turn(m, turn)
+    assert m._track(0, pts)
+    assert np.hypot(*m.rel[:2]) < 0.02 and abs(m.rel[2]) < 0.01
+    assert m.stats["track_refused"] == m.stats["track_recovered"] == 1
+
     m, pts = _mapper_on(_corner(), track_recover=False)
     _wrong_turn(m, turn)
     assert not m._track(0, pts)
@@ -95,12 +104,14 @@ def test_recovery_refuses_a_match_with_a_rival_and_leaves_the_filter_as_it_was()
     the same: the match is refused and the filter is not widened."""
     m, pts = _mapper_on(_comb())
     _wrong_turn(m, 0.4)
+    # the robot 5 cm along the corridor, between two posts' poses: no fit is the prediction's own
     m.filter.models[0].pose[0] = m.filter.models[1].pose[0] = 0.05
     m.filter._combine()
-    pose, cov = m.filter.pose.copy(), m.filter.pose_cov.copy()
+    state = _state(m.filter)
     assert not m._track(0, pts)
     assert m.stats["track_refused"] == 1 and m.stats["track_recovered"] == 0
-    assert np.allclose(m.filter.pose, pose) and np.allclose(m.filter.pose_cov, cov)
+    after = _state(m.filter)
+    assert after.keys() == state.keys() and all(np.array_equal(after[k], state[k]) for k in state)
     # without the rival test the recovery would take a post 0.4 m off
     m, pts = _mapper_on(_comb(), loop_ambiguity=1.5)
     _wrong_turn(m, 0.4)
@@ -116,17 +127,30 @@ def test_a_link_made_on_odometry_alone_carries_what_the_filter_grew_by():
     start = f.cov[:3, :3].copy()
     for _ in range(3):
         f.predict(np.array([0.5, 0.0, 0.1]), 0.5)
-    assert np.allclose(f.unmatched, f.cov[:3, :3] - start)
-    assert f.unmatched[2, 2] > 0
+    assert np.allclose(f.grown, f.cov[:3, :3] - start)
+    assert f.grown[2, 2] > 0
     # another location's frame, turned by 90 degrees: x and y swap
-    grown = f.unmatched.copy()
+    grown = f.grown.copy()
     f.reframe(np.array([0.0, 0.0, np.pi / 2]))
-    assert np.isclose(f.unmatched[0, 0], grown[1, 1]) and np.isclose(f.unmatched[1, 1], grown[0, 0])
+    assert np.isclose(f.grown[0, 0], grown[1, 1]) and np.isclose(f.grown[1, 1], grown[0, 0])
     assert f.correct(f.pose, np.eye(3) * 1e-4)
-    assert not f.unmatched.any()
+    assert not f.grown.any()
 
     m, pts = _mapper_on(_corner())
     assert m._link_cov() is None
     m.filter.predict(np.array([0.3, 0.0, 0.2]), 0.5)
     assert m._link_cov() is not None and m._link_cov()[2, 2] > 0
     assert m._track(0, pts) and m._link_cov() is None
+
+
+def test_score_is_search_s_score_of_one_pose():
+    """`score` of a pose is what `search` ranks it by (mean likelihood of the points)."""
+    m, pts = _mapper_on(_corner())
+    field = m._field(0)
+    rng = np.random.default_rng(0)
+    for pose in rng.uniform([-0.5, -0.5, -0.5], [0.5, 0.5, 0.5], (5, 3)):
+        ref = search(field, pts, pose, res=0.05, xy_window=0.0, yaw_window=0.0, xy_step=0.1, yaw_step=0.01,
+                     sigma=0.1, peaks=1, separation=0.3, yaw_separation=0.1)[0][1]
+        assert score(field, pts, pose, res=0.05, sigma=0.1) == ref
+    assert score(field, pts, np.zeros(3), res=0.05, sigma=0.1) > 0.9
+    assert score(field, pts[:0], np.zeros(3), res=0.05, sigma=0.1) == 0.0

@@ -411,9 +411,9 @@ def test_fit_cost_truncates_each_point():
     assert fit_cost(field, pts, np.zeros(3), 0.1, 0.3) == pytest.approx(0.0 + 0.01 + 0.09 + 0.09, abs=1e-6)
 
 
-def _tracker_on(room: np.ndarray, pose: np.ndarray, pred: np.ndarray, sigmas: tuple, **params):
-    """A mapper with one location whose grid is `room` (log-odds), the filter at `pred` with
-    standard deviations `sigmas`, tracking a scan of the room's walls seen from `pose`."""
+def _mapper_seeing(room: np.ndarray, pose: np.ndarray, **params):
+    """A mapper with one location whose grid is `room` (log-odds, 120 x 120 at 5 cm), and the scan
+    of the room's walls seen from `pose` (within 2.5 m)."""
     from topoeval.mappers.localgrid.mapper import _Location
 
     m = get_mapper("localgrid", grid_radius=3.0, **params)
@@ -423,7 +423,13 @@ def _tracker_on(room: np.ndarray, pose: np.ndarray, pred: np.ndarray, sigmas: tu
     m.locs, m.poses, m.cur = [_Location(g, 0.0)], np.zeros((1, 3)), 0
     walls = g.obstacle_points(0.6, 0.1)
     pts = transform(inverse(pose), walls)
-    pts = pts[np.hypot(pts[:, 0], pts[:, 1]) < 2.5]
+    return m, pts[np.hypot(pts[:, 0], pts[:, 1]) < 2.5]
+
+
+def _tracker_on(room: np.ndarray, pose: np.ndarray, pred: np.ndarray, sigmas: tuple, **params):
+    """A mapper with one location whose grid is `room` (log-odds), the filter at `pred` with
+    standard deviations `sigmas`, tracking a scan of the room's walls seen from `pose`."""
+    m, pts = _mapper_seeing(room, pose, **params)
     for f in getattr(m.filter, "models", [m.filter]):
         f.pose = pred.copy()
         f.cov[:3, :3] = np.diag(np.square(sigmas))

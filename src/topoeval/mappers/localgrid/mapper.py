@@ -49,10 +49,10 @@ from ..base import Mapper, MapperFrame, check, param
 from .topology import build_graph
 from .grid import LocalGrid, segment_check, thin
 from .loop_closure import best_rotation, descriptor, recent_grid, similarity, verify, verify_near
-from .matching import distance_field, fit_cost, match_covariance, refine, search
+from .matching import distance_field, fit_cost, match_covariance, refine, score, search
 from .pose_graph import (Constraint, between, chain_covariance, chain_lengths, chain_tree, compose, inverse,
                          inverse_covariance, optimize, rotate_covariance, transform, wrap)
-from .tracking import ModeFilter, PoseFilter, search_window
+from .tracking import GATE, ModeFilter, PoseFilter, search_window
 from ..registry import register_mapper
 
 
@@ -86,11 +86,13 @@ class LocalGridParams:
     match_noise_yaw: float = param(0.005, "frame-to-frame jitter of a scan match, rad")
     match_cov: bool = param(False, "a scan match's covariance adds what its cost surface shows (the fit's curvature "
                             "and rival minima) to the jitter above, and a tracking link's constraint takes the "
-                            "pose filter's covariance (off: fixed values; see docs/localgrid.md)")
+                            "pose filter's covariance (off: fixed values, and a link made on odometry alone adds what the "
+                            "filter's covariance grew by since its last match; see docs/localgrid.md)")
     track_max_rms: float = param(0.15, "a match whose inlier distances have a larger rms is not used, m")
     track_sigmas: float = param(3.0, "tracking searches the scan's pose over this many standard deviations of the "
                                 "predicted pose (correlative search, then Gauss-Newton; 0: Gauss-Newton only)")
-    track_max_jump: float = param(0.3, "a tracking correction larger than this (m, or 10x it in rad) is not trusted")
+    track_max_jump: float = param(0.3, "a tracking correction larger than this (m, or 10x it in rad), and beyond the "
+                                  "search window, is not fused as it is (track_recover may still take it)")
     track_recover: bool = param(True, "a good match beyond the window or the filter's gate widens the prediction by "
                                 "its miss and is searched for again; taken when no rival fits as well "
                                 "(see docs/localgrid.md)")
@@ -116,7 +118,8 @@ class LocalGridParams:
     loop_min_inliers: float = param(0.8, "and this share of those on its obstacles")
     loop_max_contradiction: float = param(0.1, "and at most this share in space it saw free (and twice this share of its "
                                           "obstacles in space the current grid saw free)")
-    loop_ambiguity: float = param(0.9, "a closure is rejected when another pose in the window scores this fraction of the best")
+    loop_ambiguity: float = param(0.9, "a closure, or a tracking recovery, is rejected when another pose in the window "
+                                  "scores this fraction of the best")
     loop_recent_scans: bool = param(True, "a closure may also be judged on the scans made at the current location "
                                     "(each matched on its grid: not smeared by drift); it passes when the grid or "
                                     "those scans show no contradiction (off: the grid alone; see docs/localgrid.md)")
@@ -156,6 +159,11 @@ class _Location:
 
 _AZIMUTH_BINS = 1024      # of the virtual scan a depth frame is turned into (0.35 degrees each)
 _NO_PRIOR = np.zeros(3)   # Gauss-Newton without a pull towards its start
+# tracking's search peaks, and a recovery's rivals, are at least this far apart (m, rad)
+_RIVAL_XY, _RIVAL_YAW = 0.3, math.radians(5)
+# a recovery widens the prediction so that the miss lies at most this many standard deviations
+# off: inside the filter's gate, which the recovered fit must pass
+_RECOVER_SIGMAS = 0.8 * GATE
 
 
 @register_mapper
@@ -196,7 +204,9 @@ class LocalGridMapper(Mapper):
         self._graph: TopoGraph | None = None
         self.stats = {"frames": 0, "tracked": 0, "loop_tries": 0, "loops": 0, "loops_dropped": 0, "switches": 0,
                       "bridges": 0, "global_tries": 0, "loops_global": 0, "loops_pending": 0, "loops_paired": 0,
-                      "track_unmatched": 0, "track_refused": 0, "track_recovered": 0}
+                      # tracking's frames (a grid to match on, 10 points and more) with no usable match;
+                      # its good matches refused (and of those recovered); refused on a switch
+                      "track_unmatched": 0, "track_refused": 0, "track_recovered": 0, "switch_refused": 0}
 
     def _new_filter(self) -> PoseFilter | ModeFilter:
         p = self.params
@@ -289,7 +299,8 @@ class LocalGridMapper(Mapper):
             return False
         pred = self.filter.pose
         field = self._field(i)
-        pose, rms, cnt = refine(field, pts, pred, p.resolution, 0.3, 12, _NO_PRIOR)
+        local = refine(field, pts, pred, p.resolution, 0.3, 12, _NO_PRIOR)
+        pose, rms, cnt = local
         window = self._track_window()
         max_jump = p.track_max_jump
         rivals = []
@@ -301,40 +312,53 @@ class LocalGridMapper(Mapper):
         if cnt < 0.4 * len(pts) or rms >= p.track_max_rms:
             self.stats["track_unmatched"] += 1
             return False
-        # a loose fit (sparse or noisy returns) is trusted less
-        loose = max(1.0, rms / 0.03)
-        cov = np.diag([p.match_noise_xy ** 2, p.match_noise_xy ** 2, p.match_noise_yaw ** 2]) * loose ** 2
-        if p.match_cov:
-            cov = cov + match_covariance(field, pts, pose, p.resolution, 3 * p.resolution, rivals)
+        cov = self._match_cov(field, pts, pose, rms, rivals)
         # a good fit beyond the window or the filter's gate: the prediction, or the match, is wrong
         if jump >= max_jump or turn >= 10 * p.track_max_jump or not self.filter.correct(pose, cov):
+            if not recover:
+                self.stats["switch_refused"] += 1
+                return False
             self.stats["track_refused"] += 1
-            if not (recover and self._recover(field, pts, pred, pose, cov)):
+            if not self._recover(field, pts, pred, pose, local, cov):
                 return False
             self.stats["track_recovered"] += 1
         self.stats["tracked"] += 1
         return True
 
+    def _match_cov(self, field: np.ndarray, pts: np.ndarray, pose: np.ndarray, rms: float,
+                   rivals: list) -> np.ndarray:
+        """(3, 3) covariance of a match at `pose` with inlier rms `rms` (and, with `match_cov`,
+        what its cost surface and `rivals`' poses show)."""
+        p = self.params
+        # a loose fit (sparse or noisy returns) is trusted less
+        loose = max(1.0, rms / 0.03)
+        cov = np.diag([p.match_noise_xy ** 2, p.match_noise_xy ** 2, p.match_noise_yaw ** 2]) * loose ** 2
+        if p.match_cov:
+            cov = cov + match_covariance(field, pts, pose, p.resolution, 3 * p.resolution, rivals)
+        return cov
+
     def _recover(self, field: np.ndarray, pts: np.ndarray, pred: np.ndarray, pose: np.ndarray,
-                 cov: np.ndarray) -> bool:
+                 local: tuple, cov: np.ndarray) -> bool:
         """A match good by its own evidence (inliers, rms) that the filter's gate refused: the
         prediction was over-confident (an odometry error beyond its noise model, as a slip in a
         turn). The filter's covariance is widened by the measured innovation, the window that
-        spans is searched again, and the fit the widened prediction supports is fused, unless
-        another fit in that window, apart from it, scores `loop_ambiguity` of it (a corridor's or
-        a repeated room's rival) or it is poor; else the filter stays as it was. True: fused."""
+        spans is searched again (from `local`, Gauss-Newton's fit from the prediction), and the
+        fit the widened prediction supports is fused (with the refused match's covariance `cov`),
+        unless another fit in that window, apart from it, scores `loop_ambiguity` of it (a
+        corridor's or a repeated room's rival) or it is poor; else the filter stays as it was.
+        True: fused."""
         p = self.params
         if not p.track_recover or p.track_sigmas <= 0:
             return False
         before = copy.deepcopy(self.filter)
-        self.filter.widen(pose, p.track_sigmas)
+        self.filter.widen(pose, min(p.track_sigmas, _RECOVER_SIGMAS))
+        # where the widened prediction is within Gauss-Newton's reach (search_window's about 3
+        # cells), a window of that reach: the refused match must lie inside it to be found again
         window = self._track_window() or (3 * p.resolution, 3 * p.resolution / (0.5 * p.max_range))
-        local = refine(field, pts, pred, p.resolution, 0.3, 12, _NO_PRIOR)
         (fit, rms, cnt), others = self._track_search(field, pts, pred, window, local)
-        score = functools.partial(self._score, field, pts)
-        own = score(fit)
-        rival = any(score(o) >= p.loop_ambiguity * own for o in others
-                    if math.hypot(o[0] - fit[0], o[1] - fit[1]) >= 0.3 or abs(wrap(o[2] - fit[2])) >= math.radians(5))
+        own = self._score(field, pts, fit)
+        rival = any(self._score(field, pts, o) >= p.loop_ambiguity * own for o in others
+                    if math.hypot(o[0] - fit[0], o[1] - fit[1]) >= _RIVAL_XY or abs(wrap(o[2] - fit[2])) >= _RIVAL_YAW)
         if rival or cnt < 0.4 * len(pts) or rms >= p.track_max_rms or not self.filter.correct(fit, cov):
             self.filter = before
             return False
@@ -342,8 +366,7 @@ class LocalGridMapper(Mapper):
 
     def _score(self, field: np.ndarray, pts: np.ndarray, pose: np.ndarray) -> float:
         """The correlative search's score of one pose (mean likelihood of the points)."""
-        return search(field, pts, pose, res=self.params.resolution, xy_window=0.0, yaw_window=0.0, xy_step=0.1,
-                      yaw_step=0.01, sigma=0.1, peaks=1, separation=0.3, yaw_separation=0.1)[0][1]
+        return score(field, pts, pose, res=self.params.resolution, sigma=0.1)
 
     def _track_window(self) -> tuple[float, float] | None:
         """The (xy, yaw) half-window the prediction's uncertainty spans (track_sigmas standard
@@ -365,8 +388,8 @@ class LocalGridMapper(Mapper):
         step = 0.05 if window[0] <= 0.5 else 0.1
         yaw_step = max(step / (0.5 * p.max_range), 0.005)
         peaks = search(field, pts, pred, res=p.resolution, xy_window=window[0], yaw_window=window[1], xy_step=step,
-                       yaw_step=yaw_step, sigma=max(0.1, step), peaks=3, separation=0.3,
-                       yaw_separation=math.radians(5))
+                       yaw_step=yaw_step, sigma=max(0.1, step), peaks=3, separation=_RIVAL_XY,
+                       yaw_separation=_RIVAL_YAW)
         # the prediction's density: each filter mode's Gaussian, weighed by the mode's probability
         modes = getattr(self.filter, "models", [self.filter])
         weights = getattr(self.filter, "mu", [1.0])
@@ -542,7 +565,7 @@ class LocalGridMapper(Mapper):
         pose (odometry alone, as across a gap in the scans) is as uncertain as the filter says."""
         if self.params.match_cov:
             return self.filter.pose_cov.copy()
-        grown = self.filter.unmatched
+        grown = self.filter.grown
         if not grown.any():
             return None
         # the growth's positive part (the prediction also turns the old uncertainty)

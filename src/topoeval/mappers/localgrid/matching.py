@@ -6,7 +6,8 @@ scores every pose of a window on a smooth likelihood field (exp of the squared d
 returns the best separated peaks, so that a caller can refine each and tell a unique match from
 an ambiguous one. `stats` measures what verification needs: how many points land on observed
 cells, how many lie on an obstacle, how many fall where the grid saw free space.
-`match_covariance` is a match's uncertainty from its own cost surface.
+`match_covariance` is a match's uncertainty from its own cost surface. `score` is `search`'s
+score of one pose.
 """
 
 from __future__ import annotations
@@ -221,6 +222,16 @@ def search(field: np.ndarray, pts: np.ndarray, center: np.ndarray, *, res: float
         if len(out) >= peaks:
             break
     return out
+
+
+def score(field: np.ndarray, pts: np.ndarray, pose: np.ndarray, *, res: float, sigma: float) -> float:
+    """`search`'s score of one `pose`: the mean likelihood exp(-d^2 / 2 sigma^2) of the points."""
+    if len(pts) == 0:
+        return 0.0
+    like = np.exp(-(field.astype(np.float64) ** 2) / (2 * sigma * sigma)).astype(np.float32)
+    sc = _score_window(like, np.ascontiguousarray(pts, np.float64), float(pose[0]), float(pose[1]),
+                       np.array([float(pose[2])]), 0, 1.0, float(res)) / len(pts)
+    return float(sc[0, 0, 0])
 
 
 @numba.njit(cache=True, nogil=True)

@@ -21,6 +21,9 @@ import numpy as np
 
 from .pose_graph import between, compose, wrap
 
+# a match farther than this many standard deviations from the prediction is refused (`correct`)
+GATE = 5.0
+
 
 def search_window(cov: np.ndarray, sigmas: float, cell: float, lever: float,
                   max_xy: float) -> tuple[float, float] | None:
@@ -54,7 +57,7 @@ class PoseFilter:
         self.bias = np.zeros(2)
         self.cov = np.diag([0.0, 0.0, 0.0, bias_v0 ** 2, bias_w0 ** 2])
         # (3, 3) what the pose's covariance grew by since the last fused match (odometry alone)
-        self.unmatched = np.zeros((3, 3))
+        self.grown = np.zeros((3, 3))
 
     @property
     def pose_cov(self) -> np.ndarray:
@@ -85,9 +88,9 @@ class PoseFilter:
         q[4, 4] = self.bias_walk_w ** 2 * dt
         before = self.cov[:3, :3].copy()
         self.cov = f @ self.cov @ f.T + q
-        self.unmatched += self.cov[:3, :3] - before
+        self.grown += self.cov[:3, :3] - before
 
-    def correct(self, z: np.ndarray, cov: np.ndarray, gate: float = 5.0) -> bool:
+    def correct(self, z: np.ndarray, cov: np.ndarray, gate: float = GATE) -> bool:
         """Fuse a matched pose `z` with covariance `cov` (3, 3); refused (False) when it lies beyond
         `gate` standard deviations."""
         h = np.zeros((3, 5))
@@ -103,7 +106,7 @@ class PoseFilter:
         self.bias = self.bias + dx[3:]
         self.cov = (np.eye(5) - k @ h) @ self.cov
         self.cov = 0.5 * (self.cov + self.cov.T)
-        self.unmatched = np.zeros((3, 3))
+        self.grown = np.zeros((3, 3))
         return True
 
     def innovation(self, z: np.ndarray, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -126,7 +129,7 @@ class PoseFilter:
         j = np.eye(5)
         j[:2, :2] = [[c, -s], [s, c]]
         self.cov = j @ self.cov @ j.T
-        self.unmatched = j[:3, :3] @ self.unmatched @ j[:3, :3].T
+        self.grown = j[:3, :3] @ self.grown @ j[:3, :3].T
 
     def reset(self, pose: np.ndarray, sigma_xy: float, sigma_yaw: float) -> None:
         """A new pose from a match in another frame (a loop closure); the biases are kept."""
@@ -134,7 +137,7 @@ class PoseFilter:
         self.cov[:3, :] = 0.0
         self.cov[:, :3] = 0.0
         self.cov[:3, :3] = np.diag([sigma_xy ** 2, sigma_xy ** 2, sigma_yaw ** 2])
-        self.unmatched = np.zeros((3, 3))
+        self.grown = np.zeros((3, 3))
 
 
 class ModeFilter:
@@ -152,9 +155,9 @@ class ModeFilter:
         self.pose = biased.pose.copy()
 
     @property
-    def unmatched(self) -> np.ndarray:
+    def grown(self) -> np.ndarray:
         """(3, 3) what the pose's covariance grew by since the last fused match, by mode probability."""
-        return sum(w * m.unmatched for w, m in zip(self.mu, self.models))
+        return sum(w * m.grown for w, m in zip(self.mu, self.models))
 
     @property
     def pose_cov(self) -> np.ndarray:
@@ -195,7 +198,7 @@ class ModeFilter:
             m.predict(motion, dt)
         self._combine()
 
-    def correct(self, z: np.ndarray, cov: np.ndarray, gate: float = 5.0) -> bool:
+    def correct(self, z: np.ndarray, cov: np.ndarray, gate: float = GATE) -> bool:
         """Fuse a matched pose in each mode that does not refuse it; False when both refuse it."""
         like = np.zeros(len(self.models))
         used = False
