@@ -562,7 +562,10 @@ class LocalGridMapper(Mapper):
         """What a new location's link takes beyond its fixed share of the link's length: with
         `match_cov` the tracked pose's covariance (the filter's); else what the filter's covariance
         grew by since its last match (None where nothing), so that a link made from an untracked
-        pose (odometry alone, as across a gap in the scans) is as uncertain as the filter says."""
+        pose (odometry alone, as across a gap in the scans) is not claimed as certain as a tracked
+        one. It is wider than the model's uncertainty of the link alone (each link of a run
+        without matches takes all the growth again): measured, that suits the logs' pauses better
+        (docs/localgrid.md, "When the prediction is wrong")."""
         if self.params.match_cov:
             return self.filter.pose_cov.copy()
         grown = self.filter.grown
