@@ -93,9 +93,10 @@ def test_extendable_matches_brute_force(kind):
     assert want.any() and not want.all()
 
 
+@pytest.mark.parametrize("seed", [100, 101, 102])
 @pytest.mark.parametrize("kind", ["speckle", "jagged", "staircase", "gaps"])
-def test_lengths_with_and_without_the_search_filter_match_the_reference(kind):
-    rng = np.random.default_rng(100)
+def test_lengths_with_and_without_the_search_filter_match_the_reference(kind, seed):
+    rng = np.random.default_rng(seed)
     g = grid(rng, int(rng.integers(6, 9)), int(rng.integers(6, 9)), kind)
     if (g == 0).sum() < 2:
         pytest.skip("no free cells drawn")
