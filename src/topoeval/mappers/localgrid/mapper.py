@@ -49,7 +49,7 @@ from ..base import Mapper, MapperFrame, check, param
 from .topology import build_graph
 from .grid import LocalGrid, segment_check, thin
 from .loop_closure import best_rotation, descriptor, recent_grid, similarity, verify, verify_near
-from .matching import distance_field, fit_cost, match_covariance, refine, score, search
+from .matching import distance_field, fit_cost, match_covariance, refine, scores, search
 from .pose_graph import (Constraint, between, chain_covariance, chain_lengths, chain_tree, compose, inverse,
                          inverse_covariance, optimize, rotate_covariance, transform, wrap)
 from .tracking import GATE, ModeFilter, PoseFilter, search_window
@@ -356,17 +356,15 @@ class LocalGridMapper(Mapper):
         # cells), a window of that reach: the refused match must lie inside it to be found again
         window = self._track_window() or (3 * p.resolution, 3 * p.resolution / (0.5 * p.max_range))
         (fit, rms, cnt), others = self._track_search(field, pts, pred, window, local)
-        own = self._score(field, pts, fit)
-        rival = any(self._score(field, pts, o) >= p.loop_ambiguity * own for o in others
-                    if math.hypot(o[0] - fit[0], o[1] - fit[1]) >= _RIVAL_XY or abs(wrap(o[2] - fit[2])) >= _RIVAL_YAW)
+        apart = [o for o in others
+                 if math.hypot(o[0] - fit[0], o[1] - fit[1]) >= _RIVAL_XY or abs(wrap(o[2] - fit[2])) >= _RIVAL_YAW]
+        # the correlative search's score (mean likelihood of the points) of the fit and its rivals
+        own, *theirs = scores(field, pts, np.array([fit, *apart]), res=p.resolution, sigma=0.1)
+        rival = any(sc >= p.loop_ambiguity * own for sc in theirs)
         if rival or cnt < 0.4 * len(pts) or rms >= p.track_max_rms or not self.filter.correct(fit, cov):
             self.filter = before
             return False
         return True
-
-    def _score(self, field: np.ndarray, pts: np.ndarray, pose: np.ndarray) -> float:
-        """The correlative search's score of one pose (mean likelihood of the points)."""
-        return score(field, pts, pose, res=self.params.resolution, sigma=0.1)
 
     def _track_window(self) -> tuple[float, float] | None:
         """The (xy, yaw) half-window the prediction's uncertainty spans (track_sigmas standard

@@ -6,8 +6,8 @@ scores every pose of a window on a smooth likelihood field (exp of the squared d
 returns the best separated peaks, so that a caller can refine each and tell a unique match from
 an ambiguous one. `stats` measures what verification needs: how many points land on observed
 cells, how many lie on an obstacle, how many fall where the grid saw free space.
-`match_covariance` is a match's uncertainty from its own cost surface. `score` is `search`'s
-score of one pose.
+`match_covariance` is a match's uncertainty from its own cost surface. `scores` is `search`'s
+score of given poses.
 """
 
 from __future__ import annotations
@@ -204,7 +204,7 @@ def search(field: np.ndarray, pts: np.ndarray, center: np.ndarray, *, res: float
     """
     if len(pts) == 0:
         return []
-    like = np.exp(-(field.astype(np.float64) ** 2) / (2 * sigma * sigma)).astype(np.float32)
+    like = _likelihood(field, sigma)
     nx = max(int(math.ceil(xy_window / xy_step)), 0)
     na = max(int(math.ceil(yaw_window / yaw_step)), 0)
     yaws = center[2] + np.arange(-na, na + 1) * yaw_step
@@ -224,14 +224,25 @@ def search(field: np.ndarray, pts: np.ndarray, center: np.ndarray, *, res: float
     return out
 
 
-def score(field: np.ndarray, pts: np.ndarray, pose: np.ndarray, *, res: float, sigma: float) -> float:
-    """`search`'s score of one `pose`: the mean likelihood exp(-d^2 / 2 sigma^2) of the points."""
+def _likelihood(field: np.ndarray, sigma: float) -> np.ndarray:
+    """exp(-d^2 / 2 sigma^2) of each cell's distance d to the nearest obstacle (float32)."""
+    return np.exp(-(field.astype(np.float64) ** 2) / (2 * sigma * sigma)).astype(np.float32)
+
+
+def scores(field: np.ndarray, pts: np.ndarray, poses: np.ndarray, *, res: float, sigma: float) -> np.ndarray:
+    """`search`'s score of each of `poses` (k, 3): the mean likelihood exp(-d^2 / 2 sigma^2) of the points."""
+    poses = np.asarray(poses, np.float64).reshape(-1, 3)
     if len(pts) == 0:
-        return 0.0
-    like = np.exp(-(field.astype(np.float64) ** 2) / (2 * sigma * sigma)).astype(np.float32)
-    sc = _score_window(like, np.ascontiguousarray(pts, np.float64), float(pose[0]), float(pose[1]),
-                       np.array([float(pose[2])]), 0, 1.0, float(res)) / len(pts)
-    return float(sc[0, 0, 0])
+        return np.zeros(len(poses))
+    like = _likelihood(field, sigma)
+    pts = np.ascontiguousarray(pts, np.float64)
+    return np.array([_score_window(like, pts, float(x), float(y), np.array([float(yaw)]), 0, 1.0, float(res))[0, 0, 0]
+                     for x, y, yaw in poses]) / len(pts)
+
+
+def score(field: np.ndarray, pts: np.ndarray, pose: np.ndarray, *, res: float, sigma: float) -> float:
+    """`search`'s score of one `pose` (see `scores`)."""
+    return float(scores(field, pts, pose, res=res, sigma=sigma)[0])
 
 
 @numba.njit(cache=True, nogil=True)
