@@ -173,11 +173,16 @@ def _first_at(line, pos, ptr, n_lines, n_pos):
 
 
 @njit(cache=True, inline="always")
+def _blocked_side(quad):
+    """(qx, qy): the signs of the direction from a corner of quadrant `quad` towards its blocked cell."""
+    return (-1.0 if quad == 0 or quad == 2 else 1.0), (-1.0 if quad <= 1 else 1.0)
+
+
+@njit(cache=True, inline="always")
 def _taut(quad, ix, iy, ox, oy):
     """Does a path coming in along (ix, iy) and going on along (ox, oy) bend round the corner's
     blocked quadrant (or go straight on)? Any other bend can be cut short, so is never shortest."""
-    qx = -1.0 if quad == 0 or quad == 2 else 1.0
-    qy = -1.0 if quad <= 1 else 1.0
+    qx, qy = _blocked_side(quad)
     return (ix * oy - iy * ox) * (ix * qy - iy * qx) >= 0.0
 
 
@@ -725,8 +730,7 @@ def _specials(lattice, corners, quad, narrow, wide, px, py):
             c = lattice[j, i]
             if c < 0 or (wide[c] & ~narrow[c]) == 0:
                 continue
-            sx = -1.0 if quad[c] == 0 or quad[c] == 2 else 1.0
-            sy = -1.0 if quad[c] <= 1 else 1.0
+            sx, sy = _blocked_side(quad[c])
             # F2 spans towards (sx, -sy) from the corner, F1 towards (-sx, sy)
             in2 = (px - i) * sx >= 0.0 and (py - j) * sy <= 0.0
             in1 = (px - i) * sx <= 0.0 and (py - j) * sy >= 0.0
@@ -1087,8 +1091,8 @@ def extendable(corners, quad, indptr, indices):
     best = np.zeros((n, 4))  # the extreme edge in (+, -), then in (-, +), frame coordinates
     has = np.zeros((n, 2), np.bool_)
     for b in range(n):
-        fx = 1.0 if quad[b] == 0 or quad[b] == 2 else -1.0  # frame = original times (fx, fy)
-        fy = 1.0 if quad[b] <= 1 else -1.0
+        qx, qy = _blocked_side(quad[b])
+        fx, fy = -qx, -qy  # frame = original times (fx, fy)
         for e in range(indptr[b], indptr[b + 1]):
             w = indices[e]
             ox = fx * (corners[w, 0] - corners[b, 0])
@@ -1106,8 +1110,8 @@ def extendable(corners, quad, indptr, indices):
     for a in range(n):
         for e in range(indptr[a], indptr[a + 1]):
             b = indices[e]
-            fx = 1.0 if quad[b] == 0 or quad[b] == 2 else -1.0
-            fy = 1.0 if quad[b] <= 1 else -1.0
+            qx, qy = _blocked_side(quad[b])
+            fx, fy = -qx, -qy
             ix = fx * (corners[b, 0] - corners[a, 0])  # the way in, in b's frame
             iy = fy * (corners[b, 1] - corners[a, 1])
             k = 1 if -ix >= 0.0 and -iy <= 0.0 else 0  # the quadrant other than a's
