@@ -211,8 +211,8 @@ def test_pairs_sharing_scratch_or_threads_give_the_same_lengths(kind):
     vg = world.visibility_graph()
     lm = v.landmarks(*vg.csr, 4)
     starts, goals = points(rng, g, 80), points(rng, g, 80)
-    args = (vg.blocked, vg.clear, vg.idx, vg.corners, vg.quad, vg.narrow, vg.wide, vg.lattice, *vg.csr, vg.ext, lm,
-            starts, goals)
+    args = (vg.blocked, vg.clear, vg.idx, vg.corners, vg.quad, vg.narrow, vg.wide, vg.lattice, *vg.csr, vg.ext, vg.split,
+            lm, starts, goals)
     shared = v.pair_shortest_paths(*args, 1, v.HEAP_ROOM)
     assert np.array_equal(v.pair_shortest_paths(*args, len(starts), v.HEAP_ROOM), shared)
     assert np.array_equal(v.pair_shortest_paths(*args, 3, 1), shared)  # heaps that must grow, pairs rerun

@@ -765,7 +765,7 @@ def _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, ex, ey, stam
 
 @njit(cache=True, parallel=True)
 def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, ext,
-                        lm, starts, goals, chunks, room):
+                        split, lm, starts, goals, chunks, room):
     """Exact any-angle shortest path length for each (start, goal) pair (cell units; inf if none).
 
     A* on the visibility graph (CSR: indptr, indices, weights) of the convex corners, going on
@@ -812,7 +812,7 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
             while True:  # a pair whose heap runs out of room is searched again with more
                 q += 1
                 d = _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights,
-                              ext, lm, starts[i, 0], starts[i, 1], goals[i, 0], goals[i, 1], q, ws, hk, hv)
+                              ext, split, lm, starts[i, 0], starts[i, 1], goals[i, 0], goals[i, 1], q, ws, hk, hv)
                 if d >= 0.0:
                     break
                 hk = np.empty(4 * hk.shape[0], np.float64)
@@ -822,7 +822,7 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
 
 
 @njit(cache=True, inline="always")
-def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, ext, lm,
+def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, ext, split, lm,
               sx, sy, gx, gy, q, ws, hk, hv):
     """`pair_shortest_paths` for one pair, the q-th search (from 1) of its chunk, with the chunk's
     scratch ws and heap (hk, hv). Returns the length, or -1 when the heap ran out of room.
@@ -965,7 +965,10 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
         if size + indptr[c + 1] - indptr[c] > room:
             best = -1.0
             break
-        for e in range(indptr[c], indptr[c + 1]):
+        e0, e1 = indptr[c], indptr[c + 1]
+        if p >= 0:  # the way on lies in the other quadrant than p, where the taut edges come last
+            e0, e1 = _taut_range(corners, quad, indices, split, c, p, e0, e1)
+        for e in range(e0, e1):
             nb = indices[e]
             if done[nb] or not ext[e] and stamp[nb] < tag + 3 and (ng == 0 or gfirst[nb] < 0):
                 continue  # a dead end there, unless to finish at the goal
@@ -1120,6 +1123,68 @@ def extendable(corners, quad, indptr, indices):
     return ext
 
 
+@njit(cache=True, inline="always")
+def _side(quad, dx, dy):
+    """Which of a corner's two free quadrants holds direction (dx, dy) (`extendable`'s frame: 0 for
+    (+, -), 1 for (-, +), with its blocked cell towards (-1, -1); the axes split between them)."""
+    qx, qy = _blocked_side(quad)
+    return 0 if -qx * dx >= 0.0 and -qy * dy <= 0.0 else 1
+
+
+@njit(cache=True, parallel=True)
+def angular_rows(corners, quad, indptr, indices, weights):
+    """Sort each CSR row in place: the edges in the corner's quadrant 0 (`_side`) first, turning from
+    its first axis towards its blocked cell, then those in quadrant 1, turning away from it. A path
+    coming in from one quadrant goes on taut only into the other (`extendable`), and there `_taut`
+    holds for the edges turning at least as far towards the blocked cell as the way in: a tail of
+    that quadrant's edges in this order. Returns (C,) int64: where each row's quadrant 1 begins."""
+    n = indptr.shape[0] - 1
+    split = np.empty(n, np.int64)
+    for c in prange(n):
+        lo, hi = indptr[c], indptr[c + 1]
+        qx, qy = _blocked_side(quad[c])
+        key = np.empty(hi - lo)
+        for e in range(lo, hi):
+            fx = -qx * (corners[indices[e], 0] - corners[c, 0])  # the frame of `_side`
+            fy = -qy * (corners[indices[e], 1] - corners[c, 1])
+            if fx >= 0.0 and fy <= 0.0:
+                key[e - lo] = math.atan2(-fy, fx)  # 0 along +x, pi/2 along -y
+            else:
+                key[e - lo] = 4.0 - math.atan2(fy, -fx)  # pi/2 along +y first, 0 along -x last
+        order = np.argsort(key, kind="mergesort")
+        ids = indices[lo:hi].copy()
+        ws = weights[lo:hi].copy()
+        k = lo
+        for j in range(hi - lo):
+            indices[lo + j] = ids[order[j]]
+            weights[lo + j] = ws[order[j]]
+            if key[order[j]] < 2.0:
+                k = lo + j + 1
+        split[c] = k
+    return split
+
+
+@njit(cache=True, inline="always")
+def _taut_range(corners, quad, indices, split, c, p, e0, e1):
+    """The edges e0..e1 of corner c (rows of `angular_rows`) that a path coming from corner p may go
+    on along taut: the other quadrant than p's, from its first edge that `_taut` accepts."""
+    cx, cy = corners[c, 0], corners[c, 1]
+    ix, iy = cx - corners[p, 0], cy - corners[p, 1]
+    if _side(quad[c], -ix, -iy) == 0:
+        e0 = split[c]
+    else:
+        e1 = split[c]
+    hi = e1
+    while e0 < hi:  # the first taut edge: `_taut` fails before it and holds from it on
+        mid = (e0 + hi) >> 1
+        b = indices[mid]
+        if _taut(quad[c], ix, iy, corners[b, 0] - cx, corners[b, 1] - cy):
+            hi = mid
+        else:
+            e0 = mid + 1
+    return e0, e1
+
+
 # --- the whole graph ------------------------------------------------------------------------------
 class VisibilityGraph:
     """Convex corners (C, 2) in cells, their quadrants, octant masks, a lattice index (H+1, W+1;
@@ -1138,6 +1203,7 @@ class VisibilityGraph:
         if not n:
             self.indptr, self.indices, self.weights = np.zeros(1, np.int64), np.zeros(0, np.int64), np.zeros(0)
             self.ext = np.zeros(0, np.bool_)
+            self.split = np.zeros(0, np.int64)
             return
         # in blocks of corners, so that room for many neighbours per corner costs little memory
         cap, block = NEIGHBOUR_ROOM, CORNER_BLOCK
@@ -1158,6 +1224,7 @@ class VisibilityGraph:
             a_parts.append(rows)
             b_parts.append(b)
         self.indptr, self.indices, self.weights = _csr(corners, np.concatenate(a_parts), np.concatenate(b_parts))
+        self.split = angular_rows(corners, quad, self.indptr, self.indices, self.weights)
         self.ext = extendable(corners, quad, self.indptr, self.indices)
 
     @property
@@ -1169,7 +1236,8 @@ class VisibilityGraph:
         inf for a pair whose start or goal is not in free space."""
         starts, goals = np.ascontiguousarray(starts, np.float64), np.ascontiguousarray(goals, np.float64)
         out = pair_shortest_paths(self.blocked, self.clear, self.idx, self.corners, self.quad, self.narrow,
-                                  self.wide, self.lattice, self.indptr, self.indices, self.weights, self.ext, lm,
+                                  self.wide, self.lattice, self.indptr, self.indices, self.weights, self.ext,
+                                  self.split, lm,
                                   starts, goals, 4 * numba.get_num_threads(), HEAP_ROOM)
         out[outside_free_space(self.blocked, starts) | outside_free_space(self.blocked, goals)] = np.inf
         return out
