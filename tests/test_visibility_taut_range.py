@@ -1,5 +1,5 @@
 """The searches read, at each corner, only the edges along which the path can go on taut: rows in
-angular order (`angular_rows`), the other quadrant than the way in, from its first taut edge on
+angular order (`_csr`), the other quadrant than the way in, from its first taut edge on
 (`_taut_range`). Hand case, every way in on noisy grids against a plain pass over the row, and
 lengths against the slow reference."""
 

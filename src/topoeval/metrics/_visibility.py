@@ -1050,9 +1050,10 @@ def _heap_take(hk, hv, pos, size):
 
 
 @njit(cache=True, parallel=True)
-def _csr(corners, a, b):
-    """The symmetric graph of the edges a[i]-b[i] (each listed once) as CSR: indptr, indices (sorted
-    within each row) and weights (the edges' lengths)."""
+def _csr(corners, quad, a, b):
+    """The symmetric graph of the edges a[i]-b[i] (each listed once) as CSR: indptr, indices,
+    weights (the edges' lengths) and split, each row in angular order (`_angle_key`; equal
+    directions by index), its quadrant 1 from split[row] on."""
     n = corners.shape[0]
     indptr = np.zeros(n + 1, np.int64)
     for i in range(a.shape[0]):
@@ -1068,13 +1069,46 @@ def _csr(corners, a, b):
         indices[fill[b[i]]] = a[i]
         fill[b[i]] += 1
     weights = np.empty(indptr[n])
+    split = np.empty(n, np.int64)
     for r in prange(n):
         lo, hi = indptr[r], indptr[r + 1]
-        indices[lo:hi] = np.sort(indices[lo:hi])
+        key = np.empty(hi - lo)
+        for e in range(lo, hi):
+            c = indices[e]
+            key[e - lo] = _angle_key(quad[r], corners[c, 0] - corners[r, 0], corners[c, 1] - corners[r, 1])
+        order = np.argsort(key)
+        ids = indices[lo:hi].copy()
+        k = lo
+        for j in range(hi - lo):
+            e = lo + j
+            indices[e] = ids[order[j]]
+            i = e  # equal directions (rare: collinear edges) by index, whatever order they came in
+            while i > lo and key[order[i - lo - 1]] == key[order[j]] and indices[i - 1] > indices[i]:
+                indices[i - 1], indices[i] = indices[i], indices[i - 1]
+                i -= 1
+            if key[order[j]] < 1.5:
+                k = e + 1
+        split[r] = k
         for e in range(lo, hi):
             c = indices[e]
             weights[e] = np.hypot(corners[r, 0] - corners[c, 0], corners[r, 1] - corners[c, 1])
-    return indptr, indices, weights
+    return indptr, indices, weights, split
+
+
+@njit(cache=True, inline="always")
+def _angle_key(quad, dx, dy):
+    """Where direction (dx, dy) from a corner comes in its row (`_csr`): in quadrant 0 (`_side`),
+    0 to 1 turning from its first axis towards the blocked cell, then in quadrant 1, 2 to 3 turning
+    away from it. A path coming in from one quadrant goes on taut only into the other
+    (`extendable`), and there `_taut` holds for the edges turning at least as far towards the
+    blocked cell as the way in: a tail of that quadrant's edges in this order. (A ratio of
+    integers: equal directions get equal keys, and distinct ones keep their order.)"""
+    qx, qy = _blocked_side(quad)
+    fx = -qx * dx  # the frame of `_side`
+    fy = -qy * dy
+    if fx >= 0.0 and fy <= 0.0:
+        return -fy / (fx - fy)  # 0 along +x, 1 along -y
+    return 3.0 - fy / (fy - fx)  # 2 along +y, 3 along -x
 
 
 @njit(cache=True)
@@ -1131,42 +1165,9 @@ def _side(quad, dx, dy):
     return 0 if -qx * dx >= 0.0 and -qy * dy <= 0.0 else 1
 
 
-@njit(cache=True, parallel=True)
-def angular_rows(corners, quad, indptr, indices, weights):
-    """Sort each CSR row in place: the edges in the corner's quadrant 0 (`_side`) first, turning from
-    its first axis towards its blocked cell, then those in quadrant 1, turning away from it. A path
-    coming in from one quadrant goes on taut only into the other (`extendable`), and there `_taut`
-    holds for the edges turning at least as far towards the blocked cell as the way in: a tail of
-    that quadrant's edges in this order. Returns (C,) int64: where each row's quadrant 1 begins."""
-    n = indptr.shape[0] - 1
-    split = np.empty(n, np.int64)
-    for c in prange(n):
-        lo, hi = indptr[c], indptr[c + 1]
-        qx, qy = _blocked_side(quad[c])
-        key = np.empty(hi - lo)
-        for e in range(lo, hi):
-            fx = -qx * (corners[indices[e], 0] - corners[c, 0])  # the frame of `_side`
-            fy = -qy * (corners[indices[e], 1] - corners[c, 1])
-            if fx >= 0.0 and fy <= 0.0:
-                key[e - lo] = math.atan2(-fy, fx)  # 0 along +x, pi/2 along -y
-            else:
-                key[e - lo] = 4.0 - math.atan2(fy, -fx)  # pi/2 along +y first, 0 along -x last
-        order = np.argsort(key, kind="mergesort")
-        ids = indices[lo:hi].copy()
-        ws = weights[lo:hi].copy()
-        k = lo
-        for j in range(hi - lo):
-            indices[lo + j] = ids[order[j]]
-            weights[lo + j] = ws[order[j]]
-            if key[order[j]] < 2.0:
-                k = lo + j + 1
-        split[c] = k
-    return split
-
-
 @njit(cache=True, inline="always")
 def _taut_range(corners, quad, indices, split, c, p, e0, e1):
-    """The edges e0..e1 of corner c (rows of `angular_rows`) that a path coming from corner p may go
+    """The edges e0..e1 of corner c (rows of `_csr`) that a path coming from corner p may go
     on along taut: the other quadrant than p's, from its first edge that `_taut` accepts."""
     cx, cy = corners[c, 0], corners[c, 1]
     ix, iy = cx - corners[p, 0], cy - corners[p, 1]
@@ -1223,8 +1224,8 @@ class VisibilityGraph:
                 b = np.r_[b[keep], extra.astype(np.int64)]
             a_parts.append(rows)
             b_parts.append(b)
-        self.indptr, self.indices, self.weights = _csr(corners, np.concatenate(a_parts), np.concatenate(b_parts))
-        self.split = angular_rows(corners, quad, self.indptr, self.indices, self.weights)
+        self.indptr, self.indices, self.weights, self.split = _csr(corners, quad, np.concatenate(a_parts),
+                                                                   np.concatenate(b_parts))
         self.ext = extendable(corners, quad, self.indptr, self.indices)
 
     @property
