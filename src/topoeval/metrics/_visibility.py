@@ -25,7 +25,9 @@ the ALT technique): graph distances from a few corners spread over the map bound
 length through the triangle inequality, so a search no longer floods the rooms around a wall. Its
 heap holds each corner at most once (a shorter way lowers the corner's key). It does not go along
 an edge after which no edge of the far corner keeps the path taut (`extendable`) unless that corner
-may finish at the goal.
+may finish at the goal. Each corner's edges are stored in angular order (`_csr`): coming in from one
+of the corner's two free quadrants, a search reads only the edges of the other that keep the path
+taut, a tail of that quadrant's edges that a binary search finds (`_taut_range`).
 
 Coordinates are continuous cell coordinates (x = col, y = row), as in `_kernels`.
 """
