@@ -20,9 +20,9 @@ that a taut bend would pair only with them; a corner on a straight staircase kee
 whose segment passes through another corner that a path may pass straight through is left out
 (`through_corner`): the two shorter edges make the same path.
 
-The pair searches are A* with, besides the straight line, landmark lower bounds (`landmarks`,
-the ALT technique): graph distances from a few corners spread over the map bound the remaining
-length through the triangle inequality, so a search no longer floods the rooms around a wall. Its
+The pair searches are A* with, besides the straight line, optional landmark lower bounds
+(`landmarks`, the ALT technique): graph distances from a few corners spread over the map bound the
+remaining length through the triangle inequality (the evaluation gives none: `world.LANDMARKS`). Its
 heap holds each corner at most once (a shorter way lowers the corner's key). It does not go along
 an edge after which no edge of the far corner keeps the path taut (`extendable`) unless that corner
 may finish at the goal. Each corner's edges are stored in angular order (`_csr`): coming in from one

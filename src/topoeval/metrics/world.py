@@ -13,8 +13,9 @@ from . import _kernels as k
 from . import _visibility as v
 
 # 4-connectivity: free regions never connect through a diagonal pinch
-#: landmarks for the path searches' lower bounds (`_visibility.landmarks`)
-LANDMARKS = 16
+#: landmarks for the path searches' lower bounds (`_visibility.landmarks`): none, since with the
+#: searches reading only taut edges 16 tied or lost on every map measured (docs/metrics.md)
+LANDMARKS = 0
 
 _FOUR = ndimage.generate_binary_structure(2, 1)
 
