@@ -1,6 +1,6 @@
 """`localgrid` tracking when the odometry errs beyond its noise model: a good match the filter's
 gate refuses widens the prediction by the miss and is searched for again (`track_recover`),
-unless a rival fits as well."""
+unless a rival fits as well; a poor fit is searched for all round in heading first."""
 
 from __future__ import annotations
 
@@ -154,3 +154,30 @@ def test_score_is_search_s_score_of_one_pose():
         assert score(field, pts, pose, res=0.05, sigma=0.1) == ref
     assert score(field, pts, np.zeros(3), res=0.05, sigma=0.1) > 0.9
     assert score(field, pts[:0], np.zeros(3), res=0.05, sigma=0.1) == 0.0
+
+
+def _lost_turn(m, turn: float, sd_yaw: float) -> None:
+    """As `_wrong_turn`, but the filter claims `sd_yaw` of heading after it (a pause in the scans):
+    the scan's pose is searched over that window, which leaves the truth out."""
+    for f in m.filter.models:
+        f.pose = np.array([0.0, 0.0, turn])
+        f.cov[:3, :3] = np.diag([0.03 ** 2, 0.03 ** 2, sd_yaw ** 2])
+    m.filter._combine()
+
+
+def test_a_poor_fit_after_a_pause_is_searched_for_all_round():
+    """The odometry turned 69 degrees that the robot did not, and the filter claims 9: the best fit
+    inside the window leaves most points off the walls. Searched all round, the scan's own heading
+    fits all of them, and recovery takes it (its rival test as for any recovered match)."""
+    m, pts = _mapper_on(_corner())
+    _lost_turn(m, 1.2, 0.15)
+    assert m._track(0, pts)
+    assert np.hypot(*m.rel[:2]) < 0.02 and abs(m.rel[2]) < 0.01
+    assert m.stats["track_lost"] == m.stats["track_found"] == 1
+
+    # without recovery the window's best fit is all there is: not the truth
+    m, pts = _mapper_on(_corner(), track_recover=False)
+    _lost_turn(m, 1.2, 0.15)
+    m._track(0, pts)
+    assert abs(m.rel[2]) > 0.3
+    assert m.stats["track_lost"] == 0

@@ -164,6 +164,9 @@ _RIVAL_XY, _RIVAL_YAW = 0.3, math.radians(5)
 # a recovery widens the prediction so that the miss lies at most this many standard deviations
 # off: inside the filter's gate, which the recovered fit must pass
 _RECOVER_SIGMAS = 0.8 * GATE
+# a tracking fit with fewer of its points inliers than this is poor: the truth may lie beyond the
+# window (a turn in a pause that the filter's model does not allow for)
+_POOR = 0.6
 
 
 @register_mapper
@@ -205,8 +208,10 @@ class LocalGridMapper(Mapper):
         self.stats = {"frames": 0, "tracked": 0, "loop_tries": 0, "loops": 0, "loops_dropped": 0, "switches": 0,
                       "bridges": 0, "global_tries": 0, "loops_global": 0, "loops_pending": 0, "loops_paired": 0,
                       # tracking's frames (a grid to match on, 10 points and more) with no usable match;
-                      # its good matches refused (and of those recovered); refused on a switch
-                      "track_unmatched": 0, "track_refused": 0, "track_recovered": 0, "switch_refused": 0}
+                      # with a poor fit and a good one all round (and of those recovered); its good
+                      # matches refused (and of those recovered); refused on a switch
+                      "track_unmatched": 0, "track_lost": 0, "track_found": 0, "track_refused": 0,
+                      "track_recovered": 0, "switch_refused": 0}
 
     def _new_filter(self) -> PoseFilter | ModeFilter:
         p = self.params
@@ -307,6 +312,18 @@ class LocalGridMapper(Mapper):
         if window is not None:
             (pose, rms, cnt), rivals = self._track_search(field, pts, pred, window, (pose, rms, cnt))
             max_jump = max(max_jump, window[0] + 0.1)
+        if recover and p.track_recover and cnt < _POOR * len(pts):
+            # searched all round in heading (a pause's turn is what the model underestimates); a
+            # fit good by a loop closure's inlier share is taken by recovery, with its rival test
+            xy = window[0] if window is not None else 3 * p.resolution
+            (found, rms2, cnt2), others = self._track_search(field, pts, pred, (xy, math.pi), (pose, rms, cnt))
+            if cnt2 > cnt and cnt2 >= p.loop_min_inliers * len(pts) and rms2 < p.track_max_rms:
+                self.stats["track_lost"] += 1
+                cov = self._match_cov(field, pts, found, rms2, others)
+                if self._recover(field, pts, pred, found, (found, rms2, cnt2), cov):
+                    self.stats["track_found"] += 1
+                    self.stats["tracked"] += 1
+                    return True
         jump = math.hypot(pose[0] - pred[0], pose[1] - pred[1])
         turn = abs(wrap(pose[2] - pred[2]))
         if cnt < 0.4 * len(pts) or rms >= p.track_max_rms:
