@@ -12,11 +12,11 @@ from ..maps import OccupancyMap
 from . import _kernels as k
 from . import _visibility as v
 
-# 4-connectivity: free regions never connect through a diagonal pinch
 #: landmarks for the path searches' lower bounds (`_visibility.landmarks`): none, since with the
 #: searches reading only taut edges 16 tied or lost on every map measured (docs/metrics.md)
 LANDMARKS = 0
 
+# 4-connectivity: free regions never connect through a diagonal pinch
 _FOUR = ndimage.generate_binary_structure(2, 1)
 
 

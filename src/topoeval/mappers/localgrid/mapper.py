@@ -94,8 +94,8 @@ class LocalGridParams:
     track_max_jump: float = param(0.3, "a tracking correction larger than this (m, or 10x it in rad), and beyond the "
                                   "search window, is not fused as it is (track_recover may still take it)")
     track_recover: bool = param(True, "a good match beyond the window or the filter's gate widens the prediction by "
-                                "its miss and is searched for again; taken when no rival fits as well "
-                                "(see docs/localgrid.md)")
+                                "its miss and is searched for again; taken when no rival fits as well (a poor "
+                                "fit is first searched for all round in heading; see docs/localgrid.md)")
     carry_frames: int = param(45, "a new location's grid starts with this many of the latest frames, integrated in its frame")
     carry_scale: float = param(0.5, "and with its predecessor's log-odds times this (resampled: blurs a little)")
     trust_chain: float = param(4.0, "locations joined by constraints shorter than this are switched to without a loop test, m")
@@ -208,7 +208,7 @@ class LocalGridMapper(Mapper):
         self.stats = {"frames": 0, "tracked": 0, "loop_tries": 0, "loops": 0, "loops_dropped": 0, "switches": 0,
                       "bridges": 0, "global_tries": 0, "loops_global": 0, "loops_pending": 0, "loops_paired": 0,
                       # tracking's frames (a grid to match on, 10 points and more) with no usable match;
-                      # with a poor fit and a good one all round (and of those recovered); its good
+                      # with a poor fit and a good one all round (and of those fused); its good
                       # matches refused (and of those recovered); refused on a switch
                       "track_unmatched": 0, "track_lost": 0, "track_found": 0, "track_refused": 0,
                       "track_recovered": 0, "switch_refused": 0}
