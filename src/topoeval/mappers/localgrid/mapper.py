@@ -167,6 +167,8 @@ _RECOVER_SIGMAS = 0.8 * GATE
 # a tracking fit with fewer of its points inliers than this is poor: the truth may lie beyond the
 # window (a turn in a pause that the filter's model does not allow for)
 _POOR = 0.6
+# and with fewer than this it is no match at all
+_MIN_INLIERS = 0.4
 
 
 @register_mapper
@@ -315,9 +317,9 @@ class LocalGridMapper(Mapper):
         if recover and p.track_recover and cnt < _POOR * len(pts):
             # searched all round in heading (a pause's turn is what the model underestimates); a
             # fit good by a loop closure's inlier share is taken by recovery, with its rival test
-            xy = window[0] if window is not None else 3 * p.resolution
+            xy = (window or self._reach())[0]
             (found, rms2, cnt2), others = self._track_search(field, pts, pred, (xy, math.pi), (pose, rms, cnt))
-            if cnt2 > cnt and cnt2 >= p.loop_min_inliers * len(pts) and rms2 < p.track_max_rms:
+            if cnt2 > cnt and self._usable(rms2, cnt2, len(pts), p.loop_min_inliers):
                 self.stats["track_lost"] += 1
                 cov = self._match_cov(field, pts, found, rms2, others)
                 if self._recover(field, pts, pred, found, (found, rms2, cnt2), cov):
@@ -326,7 +328,7 @@ class LocalGridMapper(Mapper):
                     return True
         jump = math.hypot(pose[0] - pred[0], pose[1] - pred[1])
         turn = abs(wrap(pose[2] - pred[2]))
-        if cnt < 0.4 * len(pts) or rms >= p.track_max_rms:
+        if not self._usable(rms, cnt, len(pts)):
             self.stats["track_unmatched"] += 1
             return False
         cov = self._match_cov(field, pts, pose, rms, rivals)
@@ -341,6 +343,17 @@ class LocalGridMapper(Mapper):
             self.stats["track_recovered"] += 1
         self.stats["tracked"] += 1
         return True
+
+    def _usable(self, rms: float, cnt: int, n: int, share: float = _MIN_INLIERS) -> bool:
+        """Whether a fit with `cnt` of its `n` points inliers and inlier rms `rms` is a match: at
+        least `share` of them inliers and the rms under `track_max_rms`."""
+        return cnt >= share * n and rms < self.params.track_max_rms
+
+    def _reach(self) -> tuple[float, float]:
+        """The (xy, yaw) window Gauss-Newton reaches from a prediction (about 3 cells, the
+        heading's swing at half the laser's range included)."""
+        p = self.params
+        return 3 * p.resolution, 3 * p.resolution / (0.5 * p.max_range)
 
     def _match_cov(self, field: np.ndarray, pts: np.ndarray, pose: np.ndarray, rms: float,
                    rivals: list) -> np.ndarray:
@@ -371,14 +384,14 @@ class LocalGridMapper(Mapper):
         self.filter.widen(pose, min(p.track_sigmas, _RECOVER_SIGMAS))
         # where the widened prediction is within Gauss-Newton's reach (search_window's about 3
         # cells), a window of that reach: the refused match must lie inside it to be found again
-        window = self._track_window() or (3 * p.resolution, 3 * p.resolution / (0.5 * p.max_range))
+        window = self._track_window() or self._reach()
         (fit, rms, cnt), others = self._track_search(field, pts, pred, window, local)
         apart = [o for o in others
                  if math.hypot(o[0] - fit[0], o[1] - fit[1]) >= _RIVAL_XY or abs(wrap(o[2] - fit[2])) >= _RIVAL_YAW]
         # the correlative search's score (mean likelihood of the points) of the fit and its rivals
         own, *theirs = scores(field, pts, np.array([fit, *apart]), res=p.resolution, sigma=0.1)
         rival = any(sc >= p.loop_ambiguity * own for sc in theirs)
-        if rival or cnt < 0.4 * len(pts) or rms >= p.track_max_rms or not self.filter.correct(fit, cov):
+        if rival or not self._usable(rms, cnt, len(pts)) or not self.filter.correct(fit, cov):
             self.filter = before
             return False
         return True
