@@ -16,7 +16,8 @@ can see. A scan jumps over strips where the box round each interval still in vie
 cell (a summed-area table tells), since there nothing changes and no corner can lie. Each corner scans only the directions towards later corners (the graph is symmetric), and
 only the octants in which a shortest path can bend there (`bend_octants`: a cell beyond the corner's
 free cell that is blocked rules out the directions that would cross into it, and with them those
-that a taut bend would pair only with them; a corner on a straight staircase keeps none). An edge
+that a taut bend would pair only with them; a corner on a straight staircase keeps none), and it
+lists only the corners that see it in their own octants (`_scan_into`). An edge
 whose segment passes through another corner that a path may pass straight through is left out
 (`through_corner`): the two shorter edges make the same path.
 
@@ -302,11 +303,13 @@ def _lower_bound(vals, lo, hi, x):
 
 
 @njit(cache=True)
-def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
+def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag, keep, kmode):
     """Append to `out` (from n_out) the corners whose direction from p = (pa, pb) (cone
     coordinates) has a slope in [lo0, hi0] and that no run of blocked cells shadows. Returns the
     new n_out. `out` and `sure` have room for every corner (a scan lists each at most once): an
     array that may be reassigned in the loop costs reference counting there (a third longer).
+
+    With kmode 1, only the corners from which the way back to p lies in their octants keep[c].
 
     sure[j] is set when the corner's ray keeps clear, by a margin, of every blocked cell before
     the last strip: then only the segment's piece in that strip needs the exact test."""
@@ -440,10 +443,13 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag):
             j = max(j, first[q, line])
             while j < p1 and bval[j] <= b1:
                 cj = ids[j]
-                sl = (bval[j] - pb) / d
+                db = bval[j] - pb
                 j += 1
+                if kmode == 1 and not _way_back_in_octants(keep[cj], o, d, db):
+                    continue  # never an edge: not worth the listing and the tests
                 if stamp[cj] == tag:
                     continue
+                sl = db / d
                 stamp[cj] = tag
                 out[n_out] = cj
                 # the interval holding the slope before the last strip, and the margins to its ends
@@ -462,13 +468,30 @@ def scan_candidates(idx, px, py, octs, stamp, tag, upper=False):
     corners already listed in scan `tag`; `idx` is `scan_index`. Returns (corners, sure)."""
     out = np.empty(stamp.shape[0], np.int64)
     sure = np.empty(stamp.shape[0], np.bool_)
-    n = _scan_into(idx, px, py, octs, stamp, tag, upper, out, sure)
+    n = _scan_into(idx, px, py, octs, stamp, tag, upper, out, sure, np.empty(0, np.uint8), 0)
     return out[:n], sure[:n]
 
 
+@njit(cache=True, inline="always")
+def _way_back_in_octants(octs, o, da, db):
+    """Does the way back from a corner at (da, db) in cone o's coordinates (integers, so exact)
+    lie in its octants `octs` (`_in_oct`)?"""
+    if o == 0:
+        dx, dy = da, db
+    elif o == 1:
+        dx, dy = -da, db
+    elif o == 2:
+        dx, dy = db, da
+    else:
+        dx, dy = db, -da
+    return _in_oct(octs, -dx, -dy)
+
+
 @njit(cache=True)
-def _scan_into(idx, px, py, octs, stamp, tag, upper, out, sure):
-    """`scan_candidates` into the caller's out and sure (room for every corner): returns how many."""
+def _scan_into(idx, px, py, octs, stamp, tag, upper, out, sure, keep, kmode):
+    """`scan_candidates` into the caller's out and sure (room for every corner): returns how many.
+    With kmode 1, it lists only the corners c that see p in their octants keep[c] (a corner's
+    `bend_octants`), since only those can be its neighbours (less than half of all it sees)."""
     n = 0
     if not (0.0 <= px <= idx[0].shape[1] and 0.0 <= py <= idx[5].shape[1]):
         return 0  # outside the grid (or not a number): nothing is in view
@@ -492,7 +515,7 @@ def _scan_into(idx, px, py, octs, stamp, tag, upper, out, sure):
         hi = 1.0 + _SLOPE_EPS if want_h else 0.0
         if upper and o < 2:
             lo = max(lo, 0.0)  # east and west: dy >= 0
-        n = _scan_cone(idx, o, pa, pb, lo, hi, out, sure, n, stamp, tag)
+        n = _scan_cone(idx, o, pa, pb, lo, hi, out, sure, n, stamp, tag, keep, kmode)
     return n
 
 
@@ -616,7 +639,7 @@ def corner_neighbours(blocked, clear, idx, corners, live, lattice, cap, lo, hi):
         for a in range(lo + t, hi, chunks):
             ax = corners[a, 0]
             ay = corners[a, 1]
-            nc = _scan_into(idx, ax, ay, live[a], stamp, a + 1, True, cands, sure)
+            nc = _scan_into(idx, ax, ay, live[a], stamp, a + 1, True, cands, sure, live, 1)
             m = 0
             for j in range(nc):
                 b = cands[j]
@@ -641,7 +664,8 @@ def corner_neighbours_of(blocked, clear, idx, corners, live, lattice, rows, offs
         sure = np.empty(n, np.bool_)
         for r in range(t, rows.shape[0], chunks):
             a = rows[r]
-            nc = _scan_into(idx, corners[a, 0], corners[a, 1], live[a], stamp, a + 1, True, cands, sure)
+            nc = _scan_into(idx, corners[a, 0], corners[a, 1], live[a], stamp, a + 1, True, cands, sure,
+                            live, 1)
             k = offsets[r]
             for j in range(nc):
                 b = cands[j]
@@ -748,7 +772,7 @@ def _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, ex, ey, stam
     along segments the graph leaves out: in x's wide but not narrow octants, c's wide ones, free
     and taut at x. Returns (ids, |x - c|)."""
     cx, cy = corners[x, 0], corners[x, 1]
-    nc = _scan_into(idx, cx, cy, wide[x] & ~narrow[x], stamp, tag, False, cands, sure)
+    nc = _scan_into(idx, cx, cy, wide[x] & ~narrow[x], stamp, tag, False, cands, sure, wide, 1)
     ids = np.empty(nc, np.int64)
     lens = np.empty(nc)
     k = 0
@@ -843,8 +867,8 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
     if n == 0:
         return np.inf
     tag = 8 * q
-    n_s = _scan_into(idx, sx, sy, -1, stamp, tag + 1, False, bs, bss)
-    n_g = _scan_into(idx, gx, gy, -1, stamp, tag + 2, False, bg, bgs)
+    n_s = _scan_into(idx, sx, sy, -1, stamp, tag + 1, False, bs, bss, narrow, 0)
+    n_g = _scan_into(idx, gx, gy, -1, stamp, tag + 2, False, bg, bgs, narrow, 0)
     cand_s, sure_s, cand_g, sure_g = bs[:n_s], bss[:n_s], bg[:n_g], bgs[:n_g]
     if cand_s.shape[0] == 0 or cand_g.shape[0] == 0:
         return np.inf

@@ -1,0 +1,67 @@
+"""What the corners' scans leave out before the exact tests: corners that cannot see the scanning
+corner in their own octants. Against the unfiltered scan and the all-pairs graph on noisy grids."""
+
+import numpy as np
+import pytest
+
+from topoeval.maps import OccupancyMap
+from topoeval.metrics import _visibility as v
+from topoeval.metrics.world import GridWorld
+
+
+def noisy(h, w, seed, density):
+    """Random blocked cells with a wall: many corners, short and long views."""
+    rng = np.random.default_rng(seed)
+    g = (rng.random((h, w)) < density).astype(np.uint8)
+    g[h // 3, 2: w - 5] = 1
+    return g
+
+
+def scan(vg, a, keep, kmode, upper=True):
+    n = len(vg.corners)
+    out, sure = np.empty(n, np.int64), np.empty(n, np.bool_)
+    m = v._scan_into(vg.idx, vg.corners[a, 0], vg.corners[a, 1], vg.narrow[a], np.zeros(n, np.int64), 1, upper,
+                     out, sure, keep, kmode)
+    return out[:m], sure[:m]
+
+
+def test_way_back_in_octants_by_cone():
+    # a corner east of p at (3, 1) sees p along (-3, -1): in the west cone's half with dy <= 0 (bit 2)
+    assert v._way_back_in_octants(np.uint8(1 << 2), 0, 3.0, 1.0)
+    assert not v._way_back_in_octants(np.uint8(1 << 3), 0, 3.0, 1.0)
+    # a corner north of p (cone 2) at (dx, dy) = (1, 3) sees p along (-1, -3): the south cone, dx <= 0 (bit 6)
+    assert v._way_back_in_octants(np.uint8(1 << 6), 2, 3.0, 1.0)
+    # west (cone 1, a = -x) at (dx, dy) = (-2, 2): back along (2, -2), a diagonal: bits 0 and 7
+    assert v._way_back_in_octants(np.uint8(1 << 0), 1, 2.0, 2.0)
+    assert v._way_back_in_octants(np.uint8(1 << 7), 1, 2.0, 2.0)
+    assert not v._way_back_in_octants(np.uint8(1 << 5), 1, 2.0, 2.0)
+    # south (cone 3, a = -y) at (dx, dy) = (0, -4): back along (0, 4), in both halves of the north cone
+    assert v._way_back_in_octants(np.uint8(1 << 4), 3, 4.0, 0.0)
+    assert v._way_back_in_octants(np.uint8(1 << 5), 3, 4.0, 0.0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_filtered_scan_lists_exactly_the_corners_that_see_back(seed):
+    g = noisy(30, 40, seed, (0.05, 0.1, 0.2, 0.3)[seed])
+    vg = GridWorld(OccupancyMap(g, 1.0)).visibility_graph()
+    for keep in (vg.narrow, vg.wide):
+        for a in range(0, len(vg.corners), 3):
+            for upper in (True, False):
+                full, full_sure = scan(vg, a, keep, 0, upper)
+                got, got_sure = scan(vg, a, keep, 1, upper)
+                d = vg.corners[full] - vg.corners[a]
+                back = np.array([v._in_oct(keep[c], -dx, -dy) for c, (dx, dy) in zip(full, d)], bool)
+                assert got.tolist() == full[back].tolist()
+                assert got_sure.tolist() == full_sure[back].tolist()
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_filtered_scans_give_the_all_pairs_graph(seed):
+    g = noisy(35, 45, seed + 10, (0.04, 0.12, 0.25)[seed])
+    world = GridWorld(OccupancyMap(g, 1.0))
+    vg = world.visibility_graph()
+    rows = np.repeat(np.arange(len(vg.corners)), np.diff(vg.indptr))
+    scanned = {(int(a), int(b)) for a, b in zip(rows, vg.indices) if a < b}
+    bits = v.corner_visibility_all_pairs(world.blocked, world.clear, vg.corners, vg.narrow)
+    vis = np.unpackbits(bits, axis=1, count=len(vg.corners), bitorder="little").astype(bool)
+    assert scanned == {(int(a), int(b)) for a, b in zip(*np.nonzero(vis))}
