@@ -1,9 +1,11 @@
 """What the corners' scans leave out before the exact tests: corners that cannot see the scanning
-corner in their own octants. Against the unfiltered scan and the all-pairs graph on noisy grids."""
+corner in their own octants, and for a segment the scan kept clear up to its last strip, all but one
+cell. Against the unfiltered scan, the exact segment test and the all-pairs graph on noisy grids."""
 
 import numpy as np
 import pytest
 
+from topoeval.metrics import _kernels as k
 from topoeval.maps import OccupancyMap
 from topoeval.metrics import _visibility as v
 from topoeval.metrics.world import GridWorld
@@ -65,3 +67,32 @@ def test_filtered_scans_give_the_all_pairs_graph(seed):
     bits = v.corner_visibility_all_pairs(world.blocked, world.clear, vg.corners, vg.narrow)
     vis = np.unpackbits(bits, axis=1, count=len(vg.corners), bitorder="little").astype(bool)
     assert scanned == {(int(a), int(b)) for a, b in zip(*np.nonzero(vis))}
+
+
+def test_last_cell_is_the_one_the_segment_comes_through():
+    g = np.zeros((4, 4), np.uint8)
+    g[1, 1] = 1  # the cell with corners (1, 1), (2, 1), (1, 2), (2, 2)
+    assert not v._last_cell_free(g, 3.0, 2.0, 2.0, 2.0)  # arriving at (2, 2) from the south-west
+    assert v._last_cell_free(g, -3.0, 2.0, 2.0, 2.0)  # from the south-east: cell (1, 2)
+    assert not v._last_cell_free(g, -1.0, -1.0, 1.0, 1.0)  # at (1, 1) from the north-east, diagonally
+    assert v._last_cell_free(g, 3.0, 0.0, 2.0, 2.0)  # along a lattice line: never both cells
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_last_cell_test_agrees_with_the_exact_segment_test_where_the_scan_is_sure(seed):
+    rng = np.random.default_rng(seed)
+    g = noisy(int(rng.integers(12, 40)), int(rng.integers(12, 40)), seed + 20, (0.05, 0.15, 0.3)[seed % 3])
+    vg = GridWorld(OccupancyMap(g, 1.0)).visibility_graph()
+    n = len(vg.corners)
+    pts = rng.random((60, 2)) * g.shape[::-1]
+    pts[30:] = np.floor(pts[30:] * 2) / 2  # cell centres, sides and lattice points
+    pts = np.vstack([vg.corners, pts[~v.outside_free_space(g, pts)]])
+    checked = 0
+    for px, py in pts:
+        listed, sure = v.scan_candidates(vg.idx, px, py, -1, np.zeros(n, np.int64), 1)
+        for c in listed[sure]:
+            bx, by = vg.corners[c]
+            free = v._last_cell_free(g, bx - px, by - py, bx, by)
+            assert free == (not k.segment_blocked(g, px, py, bx, by))
+            checked += 1
+    assert checked > 100

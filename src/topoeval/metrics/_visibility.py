@@ -10,7 +10,9 @@ speckle) multiplies C. Instead each corner finds its candidate neighbours with a
 scan (`scan_candidates`): it sweeps the lattice columns outward in four 90-degree cones and drops
 the open cone of directions shadowed by every run of blocked cells met. The scan never drops a
 visible point (it removes only open shadow cones, shrunk by a tolerance), so it returns a superset
-of the visible corners; each candidate is then confirmed with the exact segment test of `_kernels`.
+of the visible corners; each candidate is then confirmed with the exact segment test of `_kernels`,
+or, where the scan kept the segment clear by a margin up to the last strip before the corner, by
+the one cell the segment crosses there (`_last_cell_free`).
 The graph is therefore the same as the all-pairs one, at a cost proportional to what each corner
 can see. A scan jumps over strips where the box round each interval still in view holds no blocked
 cell (a summed-area table tells), since there nothing changes and no corner can lie. Each corner scans only the directions towards later corners (the graph is symmetric), and
@@ -41,7 +43,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ._kernels import (_cell_blocked, _heap_pop, _heap_push, _near_grid, _point_blocked, _snap, segment_blocked,
+from ._kernels import (_cell_blocked, _heap_pop, _heap_push, _near_grid, _point_blocked, _snap,
                        segment_blocked_fast)
 
 _SLOPE_EPS = 1e-9  # shadow cones shrink by this (slope units): the scan errs on the visible side
@@ -312,7 +314,7 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag, keep, kmo
     With kmode 1, only the corners from which the way back to p lies in their octants keep[c].
 
     sure[j] is set when the corner's ray keeps clear, by a margin, of every blocked cell before
-    the last strip: then only the segment's piece in that strip needs the exact test."""
+    the last strip: then only the segment's piece in that strip needs the exact test (`_last_cell_free`)."""
     if o < 2:
         nb, fr, ptr, bval, ids, first = idx[0], idx[1], idx[2], idx[3], idx[4], idx[10]
     else:
@@ -521,14 +523,30 @@ def _scan_into(idx, px, py, octs, stamp, tag, upper, out, sure, keep, kmode):
 
 @njit(cache=True)
 def _visible(blocked, clear, ax, ay, bx, by, sure):
-    """Exact: is the segment a-b free? With `sure` (from a's scan), only its piece within one cell
-    of b along the scan's axis can meet a blocked cell."""
+    """Exact: is the segment from a to corner b free? With `sure` (from a's scan), only its piece
+    in the last strip before b can meet a blocked cell (`_last_cell_free`)."""
     if not sure:
         return not segment_blocked_fast(blocked, clear, ax, ay, bx, by)
-    dx = bx - ax
-    dy = by - ay
-    t = 1.0 - 1.0 / max(abs(dx), abs(dy))
-    return not segment_blocked(blocked, ax + t * dx, ay + t * dy, bx, by)
+    return _last_cell_free(blocked, bx - ax, by - ay, bx, by)
+
+
+@njit(cache=True, inline="always")
+def _last_cell_free(blocked, dx, dy, bx, by):
+    """Is the piece in the last strip (between the lattice lines one and zero cells before b along
+    the scan's axis) of a segment arriving at corner b along (dx, dy) free, when the scan kept the
+    segment clear by a margin of every blocked cell before that strip (`_scan_cone`'s sure)?
+
+    Since |slope| <= 1 in the scan's cone, the piece's inside lies in one cell: the one with corner b
+    that the direction comes from, whichever cone listed b (on a diagonal both give the same cell).
+    Its end on the strip's near lattice line is free: a point on a cell side is blocked only with
+    both cells beside it blocked, a lattice point only with two diagonal cells blocked, and the cells
+    before the strip that touch that end are free. Its end b is free (a corner has one blocked cell).
+    Along a lattice line (dx or dy zero) the piece runs between two cells at b, not both blocked."""
+    if dx == 0.0 or dy == 0.0:
+        return True
+    c = int(bx) - 1 if dx > 0.0 else int(bx)
+    r = int(by) - 1 if dy > 0.0 else int(by)
+    return not _cell_blocked(blocked, r, c)
 
 
 # --- the visibility graph -----------------------------------------------------------------------
