@@ -96,3 +96,30 @@ def test_last_cell_test_agrees_with_the_exact_segment_test_where_the_scan_is_sur
             assert free == (not k.segment_blocked(g, px, py, bx, by))
             checked += 1
     assert checked > 100
+
+
+def runs_by_numpy(g):
+    """`_runs` the slow way: the first blocked and the first free cell at or after each row."""
+    n, m = g.shape
+    nb, fr = np.full((n + 1, m), n), np.full((n + 1, m), n)
+    for s in range(m):
+        for r in range(n):
+            b = np.flatnonzero(g[r:, s] != 0)
+            f = np.flatnonzero(g[r:, s] == 0)
+            nb[r, s] = r + b[0] if len(b) else n
+            fr[r, s] = r + f[0] if len(f) else n
+    return nb, fr
+
+
+@pytest.mark.parametrize("rows, dtype", [(9, np.int16), (2 ** 15, np.int32)])
+def test_runs_fit_their_type(rows, dtype):
+    g = np.zeros((rows, 3), np.uint8)
+    g[[0, 2, 3, rows - 1], 0] = 1
+    g[1:5, 2] = 1
+    nb, fr = v._runs(g)
+    assert nb.dtype == fr.dtype == dtype
+    if rows < 100:
+        want_nb, want_fr = runs_by_numpy(g)
+        assert np.array_equal(nb, want_nb) and np.array_equal(fr, want_fr)
+    else:  # the values beyond int16
+        assert nb[5, 0] == rows - 1 and fr[rows - 1, 0] == rows and nb[5, 2] == rows and nb[rows, 1] == rows
