@@ -123,3 +123,26 @@ def test_runs_fit_their_type(rows, dtype):
         assert np.array_equal(nb, want_nb) and np.array_equal(fr, want_fr)
     else:  # the values beyond int16
         assert nb[5, 0] == rows - 1 and fr[rows - 1, 0] == rows and nb[5, 2] == rows and nb[rows, 1] == rows
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_scan_index_first_corner_at_and_summed_area(seed):
+    rng = np.random.default_rng(seed)
+    g = noisy(int(rng.integers(5, 30)), int(rng.integers(5, 30)), seed, 0.2)
+    corners = v.convex_corners(g)[0]
+    corners = corners[rng.permutation(len(corners))]  # any order
+    idx = v.scan_index(g, corners)
+    h, w = g.shape
+    for ptr, pos, ids, first, line_of, pos_of, n_lines, n_pos in (
+            (idx[2], idx[3], idx[4], idx[10], corners[:, 0], corners[:, 1], w, h),
+            (idx[7], idx[8], idx[9], idx[11], corners[:, 1], corners[:, 0], h, w)):
+        assert first.shape == (n_pos + 2, n_lines + 1)
+        for l in range(n_lines + 1):
+            on = np.flatnonzero(line_of == l)
+            assert sorted(ids[ptr[l]:ptr[l + 1]].tolist()) == sorted(on.tolist())
+            assert np.all(np.diff(pos[ptr[l]:ptr[l + 1]]) > 0)
+            for q in range(n_pos + 2):
+                assert first[q, l] == np.sum(pos_of[on] < q)
+    sat = idx[12]
+    r, c = rng.integers(0, h + 1), rng.integers(0, w + 1)
+    assert sat[r, c] == g[:r, :c].sum() and sat[h, w] == g.sum()

@@ -158,33 +158,57 @@ def _fill_runs(blocked, nb, fr):
 def scan_index(blocked: np.ndarray, corners: np.ndarray) -> tuple:
     """What the scans read: blocked runs along the columns and along the rows, the corners on
     each lattice column (sorted by y) and each lattice row (sorted by x) as CSR, and for each
-    lattice line and position along it the first of the line's corners at or after it, and the
-    blocked cells' summed-area table."""
+    lattice line and position along it the first of the line's corners at or after it (counted
+    from the line's first corner), and the blocked cells' summed-area table."""
     h, w = blocked.shape
     nbc, frc = _runs(blocked)
     nbr, frr = _runs(np.ascontiguousarray(blocked.T))
     x = corners[:, 0].astype(np.int64)
     y = corners[:, 1].astype(np.int64)
-    by_col = np.lexsort((y, x))
-    by_row = np.lexsort((x, y))
+    by_row = np.argsort(y * (w + 2) + x, kind="stable")  # (convex_corners gives them in this order)
+    by_col = by_row[np.argsort(x[by_row], kind="stable")]
     cptr = np.searchsorted(x[by_col], np.arange(w + 2)).astype(np.int64)
     rptr = np.searchsorted(y[by_row], np.arange(h + 2)).astype(np.int64)
-    sat = np.zeros((h + 1, w + 1), np.int32)  # blocked cells in rows < r and columns < c
-    np.cumsum(np.cumsum(blocked != 0, axis=0, dtype=np.int32), axis=1, out=sat[1:, 1:])
-    return (nbc, frc, cptr, np.ascontiguousarray(y[by_col]), by_col.astype(np.int64),
-            nbr, frr, rptr, np.ascontiguousarray(x[by_row]), by_row.astype(np.int64),
-            _first_at(x, y, cptr, w, h), _first_at(y, x, rptr, h, w), sat)
+    ycol, xrow = np.ascontiguousarray(y[by_col]), np.ascontiguousarray(x[by_row])
+    return (nbc, frc, cptr, ycol, by_col.astype(np.int64),
+            nbr, frr, rptr, xrow, by_row.astype(np.int64),
+            _first_at(ycol, cptr, w, h), _first_at(xrow, rptr, h, w), _summed_area(blocked))
 
 
-def _first_at(line, pos, ptr, n_lines, n_pos):
-    """(n_pos + 2, n_lines + 1) int32: at [q, l], the index (in the order sorted by line, then
-    position) of the first corner on lattice line l at position q or after (ptr[l + 1] if none);
-    neighbouring lines side by side, as a scan reads them."""
-    out = np.zeros((n_pos + 2, n_lines + 1), np.int32)
-    out[pos + 1, line] = 1  # at most one corner per lattice point
-    np.cumsum(out, axis=0, out=out)
-    out += ptr[None, :n_lines + 1].astype(np.int32)
+@njit(cache=True)
+def _summed_area(blocked):
+    """(H + 1, W + 1) int32: the blocked cells in rows < r and columns < c."""
+    h, w = blocked.shape
+    sat = np.zeros((h + 1, w + 1), np.int32)
+    for r in range(h):
+        run = 0
+        for c in range(w):
+            run += blocked[r, c] != 0
+            sat[r + 1, c + 1] = sat[r, c + 1] + run
+    return sat
+
+
+def _first_at(pos, ptr, n_lines, n_pos):
+    """(n_pos + 2, n_lines + 1): at [q, l], where the first corner on lattice line l at position q
+    or after comes among the line's corners (their count if none; add ptr[l] for its index in the
+    order sorted by line, then position, `pos`); neighbouring lines side by side, as a scan reads
+    them. int16 where it fits, since the scans read it all over."""
+    out = np.empty((n_pos + 2, n_lines + 1), np.int16 if n_pos + 2 < 2 ** 15 else np.int32)
+    _fill_first(pos, ptr, out)
     return out
+
+
+@njit(cache=True)
+def _fill_first(pos, ptr, out):
+    n_q, n_l = out.shape
+    cur = ptr[:n_l].copy()
+    for q in range(n_q):
+        for l in range(n_l):
+            j = cur[l]
+            while j < ptr[l + 1] and pos[j] < q:
+                j += 1
+            cur[l] = j
+            out[q, l] = j - ptr[l]
 
 
 @njit(cache=True, inline="always")
@@ -452,7 +476,7 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag, keep, kmo
             if bval[j] > b1:
                 continue
             q = min(max(int(math.ceil(pb + iv[h, i] * d - _ROW_EPS)), 0), n_pos + 1)
-            j = max(j, first[q, line])
+            j = max(j, p0 + first[q, line])
             while j < p1 and bval[j] <= b1:
                 cj = ids[j]
                 db = bval[j] - pb
@@ -602,7 +626,7 @@ def through_corner(idx, lattice, live, ax, ay, dx, dy):
         else:
             line, p0, p1 = int(ay), int(min(ax, ax + dx)), int(max(ax, ax + dx))
             ptr, pos, ids, first = idx[7], idx[8], idx[9], idx[11]
-        j = first[p0 + 1, line]
+        j = ptr[line] + first[p0 + 1, line]
         while j < ptr[line + 1] and pos[j] < p1:
             c = ids[j]
             if _in_oct(live[c], dx, dy) and _in_oct(live[c], -dx, -dy):
