@@ -29,8 +29,9 @@ def test_an_edge_through_a_corner_is_left_out_and_the_straight_pass_kept():
     a, c, b = (3.0, 2.0), (6.0, 5.0), (9.0, 8.0)
     assert (a, c) in e and (c, b) in e and (c, a) in e and (b, c) in e
     assert (a, b) not in e and (b, a) not in e
-    assert v.through_corner(vg.idx, vg.lattice, vg.narrow, 3.0, 2.0, 6.0, 6.0)
-    assert not v.through_corner(vg.idx, vg.lattice, vg.narrow, 3.0, 2.0, 3.0, 3.0)  # nothing strictly between
+    at = v.octants_at(vg.lattice.shape, vg.corners, vg.narrow)
+    assert v.through_corner(vg.idx, at, vg.narrow, 3.0, 2.0, 6.0, 6.0)
+    assert not v.through_corner(vg.idx, at, vg.narrow, 3.0, 2.0, 3.0, 3.0)  # nothing strictly between
     rng = np.random.default_rng(0)
     starts, goals = points(rng, g, 12), points(rng, g, 12)
     got = world.shortest_path_lengths(starts, goals)
@@ -44,11 +45,12 @@ def test_along_a_lattice_row_or_column_the_corners_on_it_are_read():
     g[2, 2] = g[2, 5] = g[2, 8] = 1  # corners (3, 2), (5, 2), (6, 2), (8, 2) on the lattice row y = 2
     for grid_, flip in ((g, False), (np.ascontiguousarray(g.T), True)):
         vg = GridWorld(OccupancyMap(grid_, 1.0)).visibility_graph()
+        at = v.octants_at(vg.lattice.shape, vg.corners, vg.narrow)
 
         def through(x, y, dx, dy):
             if flip:
                 x, y, dx, dy = y, x, dy, dx
-            return v.through_corner(vg.idx, vg.lattice, vg.narrow, x, y, dx, dy)
+            return v.through_corner(vg.idx, at, vg.narrow, x, y, dx, dy)
 
         assert through(3.0, 2.0, 5.0, 0.0) and through(8.0, 2.0, -5.0, 0.0)
         assert through(3.0, 2.0, 3.0, 0.0)  # (6, 2) at the far end, (5, 2) inside

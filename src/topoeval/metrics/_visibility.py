@@ -613,12 +613,12 @@ def corner_visibility_all_pairs(blocked, clear, corners, live):
 
 
 @njit(cache=True, inline="always")
-def through_corner(idx, lattice, live, ax, ay, dx, dy):
+def through_corner(idx, octs_at, live, ax, ay, dx, dy):
     """Does the segment from lattice point (ax, ay) along the lattice vector (dx, dy) pass through
     a corner c (strictly inside) with both directions in its live octants? Then the edges a-c and
     c-b are in the graph whenever a-b would be (a piece of a free segment is free), and a-c-b, a
     straight pass, is as long: a-b is left out. Along a lattice line only the corners on it are
-    read (`scan_index`), elsewhere each lattice point inside."""
+    read (`scan_index`), elsewhere each lattice point inside, in `octs_at` (`octants_at`)."""
     if dx == 0.0 or dy == 0.0:
         if dx == 0.0:  # a lattice column: corners by y
             line, p0, p1 = int(ax), int(min(ay, ay + dy)), int(max(ay, ay + dy))
@@ -633,21 +633,38 @@ def through_corner(idx, lattice, live, ax, ay, dx, dy):
                 return True
             j += 1
         return False
-    return _through_lattice(lattice, live, ax, ay, dx, dy)
+    g, sx, sy = _lattice_step(dx, dy)
+    for k in range(1, g):
+        o = octs_at[int(ay) + k * sy, int(ax) + k * sx]
+        if o != 0 and _in_oct(o, dx, dy) and _in_oct(o, -dx, -dy):
+            return True
+    return False
+
+
+def octants_at(shape: tuple, corners: np.ndarray, live: np.ndarray) -> np.ndarray:
+    """(H + 1, W + 1) uint8: each corner's live octants at its lattice point, 0 elsewhere (what
+    `through_corner` reads: a quarter of the lattice of corner ids, and no look-up after it)."""
+    out = np.zeros(shape, np.uint8)
+    out[corners[:, 1].astype(np.int64), corners[:, 0].astype(np.int64)] = live
+    return out
+
+
+@njit(cache=True, inline="always")
+def _lattice_step(dx, dy):
+    """(g, sx, sy): g = gcd(|dx|, |dy|) of a lattice vector, whose segment holds g - 1 lattice
+    points inside, (sx, sy) apart."""
+    ux = abs(int(dx))
+    uy = abs(int(dy))
+    while uy:
+        ux, uy = uy, ux % uy
+    return ux, int(dx) // max(ux, 1), int(dy) // max(ux, 1)
 
 
 @njit(cache=True, inline="always")
 def _through_lattice(lattice, live, ax, ay, dx, dy):
-    """`through_corner` by looking up each lattice point inside the segment."""
-    ux = abs(int(dx))
-    uy = abs(int(dy))
-    while uy:  # g = gcd(|dx|, |dy|): the segment holds g - 1 lattice points inside
-        ux, uy = uy, ux % uy
-    g = ux
-    if g < 2:
-        return False
-    sx = int(dx) // g
-    sy = int(dy) // g
+    """`through_corner` by looking up each lattice point inside the segment in a lattice of
+    corner ids (-1 where none)."""
+    g, sx, sy = _lattice_step(dx, dy)
     for k in range(1, g):
         c = lattice[int(ay) + k * sy, int(ax) + k * sx]
         if c >= 0 and _in_oct(live[c], dx, dy) and _in_oct(live[c], -dx, -dy):
@@ -656,7 +673,7 @@ def _through_lattice(lattice, live, ax, ay, dx, dy):
 
 
 @njit(cache=True)
-def _is_neighbour(blocked, clear, idx, corners, live, lattice, a, b, sure):
+def _is_neighbour(blocked, clear, idx, corners, live, octs_at, a, b, sure):
     """Is candidate corner b > a a visibility-graph neighbour of a: each lies in a live octant of
     the other, no corner between them makes the edge redundant (`through_corner`), and the segment
     between them is free (`sure`: the scan kept a margin all the way)."""
@@ -666,15 +683,15 @@ def _is_neighbour(blocked, clear, idx, corners, live, lattice, a, b, sure):
     dy = corners[b, 1] - corners[a, 1]
     if not _in_oct(live[a], dx, dy) or not _in_oct(live[b], -dx, -dy):
         return False
-    if through_corner(idx, lattice, live, corners[a, 0], corners[a, 1], dx, dy):
+    if through_corner(idx, octs_at, live, corners[a, 0], corners[a, 1], dx, dy):
         return False
     return _visible(blocked, clear, corners[a, 0], corners[a, 1], corners[b, 0], corners[b, 1], sure)
 
 
 @njit(cache=True, parallel=True)
-def corner_neighbours(blocked, clear, idx, corners, live, lattice, cap, lo, hi):
+def corner_neighbours(blocked, clear, idx, corners, live, octs_at, cap, lo, hi):
     """For each corner a in lo..hi-1, the corners b > a it sees with a segment in a live octant at
-    both ends.
+    both ends (`octs_at`: `octants_at` of `live`).
 
     Returns (nb, count): row a - lo of nb (hi - lo, cap) int32 holds the first `cap` of them, of
     count (hi - lo,) the number of them; rows with count > cap are to be redone by
@@ -695,7 +712,7 @@ def corner_neighbours(blocked, clear, idx, corners, live, lattice, cap, lo, hi):
             m = 0
             for j in range(nc):
                 b = cands[j]
-                if _is_neighbour(blocked, clear, idx, corners, live, lattice, a, b, sure[j]):
+                if _is_neighbour(blocked, clear, idx, corners, live, octs_at, a, b, sure[j]):
                     if m < cap:
                         nb[a - lo, m] = b
                     m += 1
@@ -704,7 +721,7 @@ def corner_neighbours(blocked, clear, idx, corners, live, lattice, cap, lo, hi):
 
 
 @njit(cache=True, parallel=True)
-def corner_neighbours_of(blocked, clear, idx, corners, live, lattice, rows, offsets):
+def corner_neighbours_of(blocked, clear, idx, corners, live, octs_at, rows, offsets):
     """The neighbours that `corner_neighbours` counted for corners `rows` (same rule, full lists):
     those of rows[k] at out[offsets[k]:offsets[k + 1]]."""
     n = corners.shape[0]
@@ -721,7 +738,7 @@ def corner_neighbours_of(blocked, clear, idx, corners, live, lattice, rows, offs
             k = offsets[r]
             for j in range(nc):
                 b = cands[j]
-                if k < offsets[r + 1] and _is_neighbour(blocked, clear, idx, corners, live, lattice, a, b, sure[j]):
+                if k < offsets[r + 1] and _is_neighbour(blocked, clear, idx, corners, live, octs_at, a, b, sure[j]):
                     out[k] = b
                     k += 1
     return out
@@ -1287,8 +1304,9 @@ class VisibilityGraph:
         # in blocks of corners, so that room for many neighbours per corner costs little memory
         cap, block = NEIGHBOUR_ROOM, CORNER_BLOCK
         a_parts, b_parts = [], []
+        octs_at = octants_at(self.lattice.shape, corners, narrow)
         for lo in range(0, n, block):
-            nb, count = corner_neighbours(blocked, clear, idx, corners, narrow, self.lattice, cap, lo,
+            nb, count = corner_neighbours(blocked, clear, idx, corners, narrow, octs_at, cap, lo,
                                           min(n, lo + block))
             rows = np.repeat(np.arange(lo, lo + len(count)), np.minimum(count, cap))
             b = nb[np.arange(cap)[None, :] < np.minimum(count, cap)[:, None]].astype(np.int64)
@@ -1296,7 +1314,7 @@ class VisibilityGraph:
             if len(over):
                 keep = count[rows - lo] <= cap
                 offsets = np.r_[0, np.cumsum(count[over])].astype(np.int64)
-                extra = corner_neighbours_of(blocked, clear, idx, corners, narrow, self.lattice, over + lo,
+                extra = corner_neighbours_of(blocked, clear, idx, corners, narrow, octs_at, over + lo,
                                               offsets)
                 rows = np.r_[rows[keep], np.repeat(over + lo, count[over])]
                 b = np.r_[b[keep], extra.astype(np.int64)]
