@@ -15,6 +15,7 @@ from topoeval.metrics import _visibility as v
 from topoeval.metrics import check_coordinates, evaluate
 from topoeval.metrics.connectivity import coverage_mask
 from topoeval.metrics.world import GridWorld
+from visibility_edges import all_pair_edges, scan_edges
 from worlds import jagged_walls, two_rooms
 
 
@@ -24,19 +25,6 @@ def noisy_grid(h, w, seed, speckle=0.04):
     g = jagged_walls(rng, h, w)
     g[rng.random((h, w)) < speckle] = 1
     return g
-
-
-def scan_edges(world):
-    vg = world.visibility_graph()
-    rows = np.repeat(np.arange(len(vg.corners)), np.diff(vg.indptr))
-    return {(int(a), int(b)) for a, b in zip(rows, vg.indices) if a < b}
-
-
-def all_pair_edges(world):
-    corners, quad = v.convex_corners(world.blocked)
-    bits = v.corner_visibility_all_pairs(world.blocked, world.clear, corners, v.bend_octants(world.blocked, corners, quad)[0])
-    vis = np.unpackbits(bits, axis=1, count=len(corners), bitorder="little").astype(bool)
-    return {(int(a), int(b)) for a, b in zip(*np.nonzero(vis))}
 
 
 @pytest.mark.parametrize("seed", range(12))

@@ -9,6 +9,7 @@ from topoeval.metrics import _kernels as k
 from topoeval.maps import OccupancyMap
 from topoeval.metrics import _visibility as v
 from topoeval.metrics.world import GridWorld
+from visibility_edges import all_pair_edges, scan_edges
 
 
 def noisy(h, w, seed, density):
@@ -61,12 +62,7 @@ def test_filtered_scan_lists_exactly_the_corners_that_see_back(seed):
 def test_filtered_scans_give_the_all_pairs_graph(seed):
     g = noisy(35, 45, seed + 10, (0.04, 0.12, 0.25)[seed])
     world = GridWorld(OccupancyMap(g, 1.0))
-    vg = world.visibility_graph()
-    rows = np.repeat(np.arange(len(vg.corners)), np.diff(vg.indptr))
-    scanned = {(int(a), int(b)) for a, b in zip(rows, vg.indices) if a < b}
-    bits = v.corner_visibility_all_pairs(world.blocked, world.clear, vg.corners, vg.narrow)
-    vis = np.unpackbits(bits, axis=1, count=len(vg.corners), bitorder="little").astype(bool)
-    assert scanned == {(int(a), int(b)) for a, b in zip(*np.nonzero(vis))}
+    assert scan_edges(world) == all_pair_edges(world)
 
 
 def test_last_cell_is_the_one_the_segment_comes_through():

@@ -10,6 +10,7 @@ from topoeval.maps import OccupancyMap
 from topoeval.metrics import _kernels as k
 from topoeval.metrics import _visibility as v
 from topoeval.metrics.world import GridWorld
+from visibility_edges import all_pair_edges, scan_edges
 
 
 def open_room(h, w, seed, speckle=0.01):
@@ -39,12 +40,7 @@ def test_scans_with_jumps_give_the_all_pairs_graph(seed):
     rng = np.random.default_rng(seed)
     h, w = rng.integers(30, 60, 2)
     world = GridWorld(OccupancyMap(open_room(h, w, seed), 1.0))
-    vg = world.visibility_graph()
-    rows = np.repeat(np.arange(len(vg.corners)), np.diff(vg.indptr))
-    scanned = {(int(a), int(b)) for a, b in zip(rows, vg.indices) if a < b}
-    bits = v.corner_visibility_all_pairs(world.blocked, world.clear, vg.corners, vg.narrow)
-    vis = np.unpackbits(bits, axis=1, count=len(vg.corners), bitorder="little").astype(bool)
-    assert scanned == {(int(a), int(b)) for a, b in zip(*np.nonzero(vis))}
+    assert scan_edges(world) == all_pair_edges(world)
 
 
 @pytest.mark.parametrize("seed", range(3))
