@@ -264,13 +264,14 @@ def _timed(f, *args):
 
 def ground_truth_stages(m: OccupancyMap, pairs) -> None:
     """The ground-truth paths' stages, timed again on a fresh copy of the map: CPU beside wall."""
+    from topoeval.metrics import _pair_search as ps
     from topoeval.metrics import _visibility as v
     from topoeval.metrics.world import LANDMARKS, GridWorld
 
     world = GridWorld(m)
     _ = world.blocked, world.clear  # the cells, outside the timing
     vg, tw, tc = _timed(v.VisibilityGraph, world.blocked, world.clear)
-    lm, lw, lc = _timed(v.landmarks, *vg.csr, LANDMARKS)
+    lm, lw, lc = _timed(ps.landmarks, *vg.csr, LANDMARKS)
     _, sw, sc = _timed(vg.shortest_paths, lm, world.to_cells(pairs.starts), world.to_cells(pairs.goals))
     print(f"  stages: {len(vg.corners):,} corners, {len(vg.indices) // 2:,} edges; graph {tw:.3f} s wall / "
           f"{tc:.3f} s CPU, landmarks {lw:.3f} / {lc:.3f} s, {len(pairs.starts)} pair searches {sw:.3f} / {sc:.3f} s")
@@ -282,6 +283,7 @@ def compare_paths(name: str, m: OccupancyMap, n_pairs: int, which: str, landmark
     meshes; the "runs" one with landmark bounds too), each on a fresh copy of the map: CPU beside
     wall, and the largest difference between their lengths."""
     from topoeval.metrics import _polyanya as pa
+    from topoeval.metrics import _pair_search as ps
     from topoeval.metrics import _visibility as v
     from topoeval.metrics.world import LANDMARKS, GridWorld
 
@@ -299,7 +301,7 @@ def compare_paths(name: str, m: OccupancyMap, n_pairs: int, which: str, landmark
         w = GridWorld(m)
         b, c = w.blocked, w.clear
         vg, tw, tc = _timed(v.VisibilityGraph, b, c)
-        lm, lw, lc = _timed(v.landmarks, *vg.csr, LANDMARKS)
+        lm, lw, lc = _timed(ps.landmarks, *vg.csr, LANDMARKS)
         got["vg"], sw, sc = _timed(vg.shortest_paths, lm, starts, goals)
         print(f"  visibility graph: {len(vg.corners):,} corners, {len(vg.indices) // 2:,} edges; graph {tw:.3f} s wall / "
               f"{tc:.3f} s CPU, landmarks {lw:.3f} / {lc:.3f} s, searches {sw:.3f} / {sc:.3f} s; "

@@ -11,6 +11,7 @@ from topoeval.errors import TopoevalError
 from topoeval.graph import TopoGraph
 from topoeval.maps import OccupancyMap
 from topoeval.metrics import _kernels as k
+from topoeval.metrics import _pair_search as ps
 from topoeval.metrics import _visibility as v
 from topoeval.metrics import check_coordinates, evaluate
 from topoeval.metrics.connectivity import coverage_mask
@@ -151,7 +152,7 @@ def test_landmark_bounds_change_no_length(seed):
     pick = cells[rng.choice(len(cells), (60, 2))]
     starts, goals = pick[:, 0, ::-1] + 0.5, pick[:, 1, ::-1] + 0.5
     vg = world.visibility_graph(region)
-    lm = v.landmarks(*vg.csr, 16)
+    lm = ps.landmarks(*vg.csr, 16)
     assert np.isfinite(lm).any(axis=0).all()
     plain = vg.shortest_paths(np.zeros((len(vg.corners), 0)), starts, goals)
     bounded = vg.shortest_paths(lm, starts, goals)

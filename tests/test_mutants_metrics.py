@@ -577,7 +577,7 @@ def test_evaluate_positions_times_the_ground_truth_it_builds():
 
 
 def test_landmarks_spread_farthest_first_by_hand():
-    from topoeval.metrics._visibility import landmarks
+    from topoeval.metrics._pair_search import landmarks
 
     # corners 0 - 1 - 2 on a path, edges of length 1 and 2 (CSR, both directions)
     indptr = np.array([0, 1, 3, 4])

@@ -10,6 +10,7 @@ import pytest
 
 import reference as ref
 from topoeval.maps import OccupancyMap
+from topoeval.metrics import _pair_search as ps
 from topoeval.metrics import _visibility as v
 from topoeval.metrics.world import GridWorld
 
@@ -167,7 +168,7 @@ def test_bends_off_the_graph_next_to_the_start_and_goal_are_needed():
         world = GridWorld(OccupancyMap(g, 1.0))
         vg = world.visibility_graph()
         starts, goals = points(rng, g, 40), points(rng, g, 40)
-        lm = v.landmarks(*vg.csr, 4)
+        lm = ps.landmarks(*vg.csr, 4)
         full = vg.shortest_paths(lm, starts, goals)
         wide = vg.wide
         vg.wide = vg.narrow  # no way off the graph
@@ -209,13 +210,13 @@ def test_pairs_sharing_scratch_or_threads_give_the_same_lengths(kind):
     g = grid(rng, 9, 9, kind)
     world = GridWorld(OccupancyMap(g, 1.0))
     vg = world.visibility_graph()
-    lm = v.landmarks(*vg.csr, 4)
+    lm = ps.landmarks(*vg.csr, 4)
     starts, goals = points(rng, g, 80), points(rng, g, 80)
     args = (vg.blocked, vg.clear, vg.idx, vg.corners, vg.quad, vg.narrow, vg.wide, vg.lattice, *vg.csr, vg.ext, vg.split,
             lm, starts, goals)
-    shared = v.pair_shortest_paths(*args, 1, v.HEAP_ROOM)
-    assert np.array_equal(v.pair_shortest_paths(*args, len(starts), v.HEAP_ROOM), shared)
-    assert np.array_equal(v.pair_shortest_paths(*args, 3, 1), shared)  # heaps that must grow, pairs rerun
+    shared = ps.pair_shortest_paths(*args, 1, ps.HEAP_ROOM)
+    assert np.array_equal(ps.pair_shortest_paths(*args, len(starts), ps.HEAP_ROOM), shared)
+    assert np.array_equal(ps.pair_shortest_paths(*args, 3, 1), shared)  # heaps that must grow, pairs rerun
     threads = numba.get_num_threads()
     try:
         for t in {1, min(2, numba.config.NUMBA_NUM_THREADS)}:

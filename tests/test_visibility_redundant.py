@@ -10,6 +10,7 @@ import pytest
 from test_visibility_octants import Reference, grid, points
 
 from topoeval.maps import OccupancyMap
+from topoeval.metrics import _pair_search as ps
 from topoeval.metrics import _visibility as v
 from topoeval.metrics.world import GridWorld
 
@@ -104,7 +105,7 @@ def test_lengths_with_and_without_the_search_filter_match_the_reference(kind, se
         pytest.skip("no free cells drawn")
     world = GridWorld(OccupancyMap(g, 1.0))
     vg = world.visibility_graph()
-    lm = v.landmarks(*vg.csr, 4)
+    lm = ps.landmarks(*vg.csr, 4)
     starts, goals = points(rng, g, 12), points(rng, g, 12)
     got = vg.shortest_paths(lm, starts, goals)
     kept = vg.ext

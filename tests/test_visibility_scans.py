@@ -8,6 +8,7 @@ import pytest
 import reference as ref
 from topoeval.maps import OccupancyMap
 from topoeval.metrics import _kernels as k
+from topoeval.metrics import _pair_search as ps
 from topoeval.metrics import _visibility as v
 from topoeval.metrics.world import GridWorld
 from visibility_edges import all_pair_edges, scan_edges
@@ -95,12 +96,12 @@ def test_the_search_heap_holds_each_item_once_and_lowers_keys():
     hk, hv, pos = np.empty(n), np.empty(n, np.int64), np.full(n, -1, np.int64)
     size = 0
     for key, val in [(5.0, 0), (3.0, 1), (4.0, 2), (9.0, 3), (1.0, 4)]:
-        size = v._heap_set(hk, hv, pos, size, key, val)
-    size = v._heap_set(hk, hv, pos, size, 2.0, 3)  # item 3 again, with a lower key: moved, not added
+        size = ps._heap_set(hk, hv, pos, size, key, val)
+    size = ps._heap_set(hk, hv, pos, size, 2.0, 3)  # item 3 again, with a lower key: moved, not added
     assert size == 5
     out = []
     while size:
-        key, val, size = v._heap_take(hk, hv, pos, size)
+        key, val, size = ps._heap_take(hk, hv, pos, size)
         out.append((key, val))
     assert out == [(1.0, 4), (2.0, 3), (3.0, 1), (4.0, 2), (5.0, 0)]
     assert (pos == -1).all()

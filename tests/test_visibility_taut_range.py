@@ -10,6 +10,7 @@ import pytest
 from test_visibility_octants import Reference, grid, points
 
 from topoeval.maps import OccupancyMap
+from topoeval.metrics import _pair_search as ps
 from topoeval.metrics import _visibility as v
 from topoeval.metrics.world import GridWorld
 
@@ -18,11 +19,11 @@ def wanted(vg, c, p):
     """The edges of c's row, by a plain pass, in the other quadrant than p and taut there."""
     cx, cy = vg.corners[c]
     ix, iy = cx - vg.corners[p, 0], cy - vg.corners[p, 1]
-    side = v._side(vg.quad[c], -ix, -iy)
+    side = ps._side(vg.quad[c], -ix, -iy)
     out = []
     for e in range(vg.indptr[c], vg.indptr[c + 1]):
         dx, dy = vg.corners[vg.indices[e]] - (cx, cy)
-        if v._side(vg.quad[c], dx, dy) != side and v._taut(vg.quad[c], ix, iy, dx, dy):
+        if ps._side(vg.quad[c], dx, dy) != side and v._taut(vg.quad[c], ix, iy, dx, dy):
             out.append(e)
     return out
 
@@ -37,7 +38,7 @@ def test_a_lone_cell_corner_reads_the_far_quadrant_from_the_way_in_on():
     assert row == [(4, 3), (3, 4)] and vg.split[c] == vg.indptr[c] + 1  # down the east side, then the north
     # coming in from (3, 4) along the north side, the way on turns down the east side round the cell
     p = at[(3, 4)]
-    e0, e1 = v._taut_range(vg.corners, vg.quad, vg.indices, vg.split, c, p, vg.indptr[c], vg.indptr[c + 1])
+    e0, e1 = ps._taut_range(vg.corners, vg.quad, vg.indices, vg.split, c, p, vg.indptr[c], vg.indptr[c + 1])
     assert list(range(e0, e1)) == wanted(vg, c, p)
     assert [tuple(map(int, vg.corners[b])) for b in vg.indices[e0:e1]] == [(4, 3)]
 
@@ -50,10 +51,10 @@ def test_every_way_in_reads_exactly_the_taut_edges_of_the_other_quadrant(kind):
     checked = 0
     for c in range(len(vg.corners)):
         lo, hi = vg.indptr[c], vg.indptr[c + 1]
-        sides = [v._side(vg.quad[c], *(vg.corners[b] - vg.corners[c])) for b in vg.indices[lo:hi]]
+        sides = [ps._side(vg.quad[c], *(vg.corners[b] - vg.corners[c])) for b in vg.indices[lo:hi]]
         assert sides == sorted(sides) and vg.split[c] == lo + sides.count(0)
         for p in vg.indices[lo:hi]:
-            e0, e1 = v._taut_range(vg.corners, vg.quad, vg.indices, vg.split, c, p, lo, hi)
+            e0, e1 = ps._taut_range(vg.corners, vg.quad, vg.indices, vg.split, c, p, lo, hi)
             assert list(range(e0, e1)) == wanted(vg, c, p)
             checked += e1 > e0
     assert checked > 10
@@ -68,7 +69,7 @@ def test_lengths_reading_only_the_taut_range_match_the_reference(kind, seed):
         pytest.skip("no free cells drawn")
     vg = GridWorld(OccupancyMap(g, 1.0)).visibility_graph()
     starts, goals = points(rng, g, 10), points(rng, g, 10)
-    got = vg.shortest_paths(v.landmarks(*vg.csr, 4), starts, goals)
+    got = vg.shortest_paths(ps.landmarks(*vg.csr, 4), starts, goals)
     r = Reference(g)
     for s, t, d in zip(starts, goals, got):
         want = r.length(s, t)

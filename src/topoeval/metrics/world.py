@@ -10,6 +10,7 @@ from scipy import ndimage
 
 from ..maps import OccupancyMap
 from . import _kernels as k
+from . import _pair_search as ps
 from . import _visibility as v
 
 #: landmarks for the path searches' lower bounds (`_visibility.landmarks`): none, since with the
@@ -105,5 +106,5 @@ class GridWorld:
         vg = self.visibility_graph(region)
         key = ("landmarks", region)
         if key not in self._cache:
-            self._cache[key] = v.landmarks(*vg.csr, LANDMARKS)
+            self._cache[key] = ps.landmarks(*vg.csr, LANDMARKS)
         return vg.shortest_paths(self._cache[key], self.to_cells(starts), self.to_cells(goals)) * self.map.resolution

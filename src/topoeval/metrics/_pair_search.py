@@ -1,0 +1,457 @@
+"""The pair searches over the visibility graph of `_visibility`: exact any-angle shortest path
+lengths between points, by A* over the convex corners.
+
+The searches are A* with, besides the straight line, optional landmark lower bounds
+(`landmarks`, the ALT technique): graph distances from a few corners spread over the map bound the
+remaining length through the triangle inequality (the evaluation gives none: `world.LANDMARKS`). Its
+heap holds each corner at most once (a shorter way lowers the corner's key). It does not go along
+an edge after which no edge of the far corner keeps the path taut (`extendable`) unless that corner
+may finish at the goal. Each corner's edges are stored in angular order (`_visibility._csr`): coming
+in from one of the corner's two free quadrants, a search reads only the edges of the other that keep
+the path taut, a tail of that quadrant's edges that a binary search finds (`_taut_range`).
+
+Coordinates are continuous cell coordinates (x = col, y = row), as in `_kernels`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ._kernels import _heap_pop, _heap_push, segment_blocked_fast
+from ._visibility import _blocked_side, _in_oct, _scan_into, _tangent, _taut, _visible
+
+#: a pair search's heap entries to start with (more when a search needs them)
+HEAP_ROOM = 1 << 14
+
+
+# --- landmarks ------------------------------------------------------------------------------------
+@njit(cache=True)
+def graph_distances(indptr, indices, weights, source):
+    """Dijkstra on the visibility graph from one corner, ignoring tautness: (C,) lengths, inf
+    where unreachable."""
+    n = indptr.shape[0] - 1
+    dist = np.full(n, np.inf)
+    dist[source] = 0.0
+    hk = np.empty(indices.shape[0] + 1, dtype=np.float64)
+    hv = np.empty(indices.shape[0] + 1, dtype=np.int64)
+    size = _heap_push(hk, hv, 0, 0.0, source)
+    while size > 0:
+        d, c, size = _heap_pop(hk, hv, size)
+        if d > dist[c]:
+            continue
+        for e in range(indptr[c], indptr[c + 1]):
+            nb = indices[e]
+            nd = d + weights[e]
+            if nd < dist[nb]:
+                dist[nb] = nd
+                size = _heap_push(hk, hv, size, nd, nb)
+    return dist
+
+
+@njit(cache=True, parallel=True)
+def _distances_from(indptr, indices, weights, sources, out, col):
+    for i in prange(sources.shape[0]):
+        out[:, col + i] = graph_distances(indptr, indices, weights, sources[i])
+
+
+def landmarks(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray, k: int) -> np.ndarray:
+    """(C, k) graph distances from k landmark corners spread farthest-first over the graph (a
+    corner unreachable from every landmark so far counts as farthest), for `pair_shortest_paths`'
+    lower bounds. Deterministic: the first landmark is the corner farthest from corner 0."""
+    n = len(indptr) - 1
+    out = np.full((n, k), np.inf)
+    if n == 0 or k == 0:
+        return out
+    far = graph_distances(indptr, indices, weights, 0)
+    for col in range(k):
+        src = int(np.argmax(np.where(np.isfinite(far), far, np.inf)))
+        out[:, col] = graph_distances(indptr, indices, weights, src)
+        far = out[:, col] if col == 0 else np.minimum(far, out[:, col])
+        if not far.max() > 0:  # every corner is a landmark already
+            out[:, col + 1:] = out[:, col:col + 1]
+            break
+    return out
+
+
+@njit(cache=True, inline="always")
+def _bound(lm, dg, hc, c, gx, gy, cx, cy):
+    """Lower bound on the remaining length from corner c to the goal: the straight line, and for
+    each landmark L, D(L, goal) - d(L, c) (triangle inequality on graph distances). Cached in hc."""
+    h = hc[c]
+    if h >= 0.0:
+        return h
+    h = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
+    for j in range(lm.shape[1]):
+        d = lm[c, j]
+        if d < np.inf:
+            b = dg[j] - d
+            if b > h:
+                h = b
+    hc[c] = h
+    return h
+
+
+@njit(cache=True)
+def _specials(lattice, corners, quad, narrow, wide, px, py):
+    """Corners whose two free cells beside the blocked one (closed) hold point p and that keep
+    fewer octants in `narrow` than in `wide`: there a path from p may bend off the graph's edges."""
+    out = np.empty(9, np.int64)
+    n = 0
+    if not (0.0 <= px <= lattice.shape[1] - 1 and 0.0 <= py <= lattice.shape[0] - 1):
+        return out[:0]
+    for j in range(int(math.ceil(py - 1.0)), int(math.floor(py + 1.0)) + 1):
+        for i in range(int(math.ceil(px - 1.0)), int(math.floor(px + 1.0)) + 1):
+            if not (0 <= j < lattice.shape[0] and 0 <= i < lattice.shape[1]):
+                continue
+            c = lattice[j, i]
+            if c < 0 or (wide[c] & ~narrow[c]) == 0:
+                continue
+            sx, sy = _blocked_side(quad[c])
+            # F2 spans towards (sx, -sy) from the corner, F1 towards (-sx, sy)
+            in2 = (px - i) * sx >= 0.0 and (py - j) * sy <= 0.0
+            in1 = (px - i) * sx <= 0.0 and (py - j) * sy >= 0.0
+            if in1 or in2:
+                out[n] = c
+                n += 1
+    return out[:n]
+
+
+@njit(cache=True)
+def _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, ex, ey, stamp, tag, cands, sure):
+    """The corners c that a path from point e, bending at corner x (e in x's cells F), reaches
+    along segments the graph leaves out: in x's wide but not narrow octants, c's wide ones, free
+    and taut at x. Returns (ids, |x - c|)."""
+    cx, cy = corners[x, 0], corners[x, 1]
+    nc = _scan_into(idx, cx, cy, wide[x] & ~narrow[x], stamp, tag, False, cands, sure, wide, 1)
+    ids = np.empty(nc, np.int64)
+    lens = np.empty(nc)
+    k = 0
+    for j in range(nc):
+        c = cands[j]
+        dx = corners[c, 0] - cx
+        dy = corners[c, 1] - cy
+        if c == x or not _in_oct(wide[c], -dx, -dy) or not _taut(quad[x], cx - ex, cy - ey, dx, dy):
+            continue
+        if _visible(blocked, clear, cx, cy, corners[c, 0], corners[c, 1], sure[j]):
+            ids[k] = c
+            lens[k] = math.sqrt(dx * dx + dy * dy)
+            k += 1
+    return ids[:k], lens[:k]
+
+
+@njit(cache=True, parallel=True)
+def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, ext,
+                        split, lm, starts, goals, chunks, room):
+    """Exact any-angle shortest path length for each (start, goal) pair (cell units; inf if none).
+
+    A* on the visibility graph (CSR: indptr, indices, weights) of the convex corners, going on
+    from a corner only along edges that keep the path taut there (`_taut`), and along an edge that
+    cannot go on taut at its far end (`ext` False, `extendable`) only to a corner that may finish at
+    the goal (the goal's scan lists it, or a c-x-g way starts there). The start is joined
+    lazily to the corners its scan lists, in increasing order of |s-c| + h(c), and only while that
+    is below the best path found; whether a corner sees the goal is tested when the corner is
+    settled, and only for corners the goal's scan lists.
+
+    The graph holds the edges in `narrow` octants at both ends (`bend_octants`); a bend at a corner
+    x next to the start or goal (`_specials`) may also use x's `wide` octants: the start is joined
+    to what x sees there through x (s-x-c, as one more start segment), and a corner c that a goal
+    corner x sees there may finish through x (c-x-g), as the goal's own corners do.
+
+    h is the larger of the straight line to the goal and the landmark bounds D(L, g) - d(L, c),
+    where lm (C, K) holds the graph distances d(L, .) from K landmarks and D(L, g) is the least
+    d(L, c) + (length from c to g) over the ways the search may finish: the corners the goal's
+    scan lists that are tangent towards it, and the c-x-g ways. Both bounds are consistent along
+    graph edges and these last steps, so the first time a corner is settled its distance is final,
+    and the search is exact.
+
+    Each pair is independent: the pairs are dealt round a few chunks run in parallel (numba's
+    threads), each with its own scratch arrays that a pair leaves as it found them (it resets only
+    the entries it touched), and each result is written at its pair's index, so the lengths do not
+    depend on the number of threads or of `chunks` (a few per thread, for balance). Each chunk's
+    heap starts with `room` entries; a search that fills it is run again with four times more.
+    """
+    n = corners.shape[0]
+    m = starts.shape[0]
+    out = np.full(m, np.inf)
+    chunks = max(1, min(m, chunks))
+    for t in prange(chunks):
+        # scratch: stamp, stamp2 (tags), dist, pred, done, hc, gfirst, touched, each pair leaves them
+        # clean; what the start's, the goal's and the off-graph scans list
+        ws = (np.zeros(n, np.int64), np.zeros(n, np.int64), np.full(n, np.inf), np.full(n, -1, np.int64),
+              np.zeros(n, np.bool_), np.full(n, -1.0), np.full(n, -1, np.int64), np.empty(n, np.int64),
+              np.empty(n, np.int64), np.empty(n, np.bool_), np.empty(n, np.int64), np.empty(n, np.bool_),
+              np.empty(n, np.int64), np.empty(n, np.bool_), np.full(n, -1, np.int64))
+        hk = np.empty(max(room, 1), np.float64)
+        hv = np.empty(max(room, 1), np.int64)
+        q = 0
+        for i in range(t, m, chunks):
+            while True:  # a pair whose heap runs out of room is searched again with more
+                q += 1
+                d = _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights,
+                              ext, split, lm, starts[i, 0], starts[i, 1], goals[i, 0], goals[i, 1], q, ws, hk, hv)
+                if d >= 0.0:
+                    break
+                hk = np.empty(4 * hk.shape[0], np.float64)
+                hv = np.empty(4 * hv.shape[0], np.int64)
+            out[i] = d
+    return out
+
+
+@njit(cache=True, inline="always")
+def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, ext, split, lm,
+              sx, sy, gx, gy, q, ws, hk, hv):
+    """`pair_shortest_paths` for one pair, the q-th search (from 1) of its chunk, with the chunk's
+    scratch ws and heap (hk, hv). Returns the length, or -1 when the heap ran out of room.
+
+    Scan tags are unique to the search (8 q + 1.. in stamp, 32 q + 1.. in stamp2), so stamps need
+    no reset; dist, pred, done, hc and pos (each corner's place in the heap, which holds a corner
+    at most once) are reset for the corners whose bound the search cached (every corner it gave a
+    distance), gfirst for its goal ways. No array is reassigned here (that
+    cost reference counting in the inner loop: twice as slow), and it is inlined into the chunk's
+    loop, where the scratch arrays are allocated (as a call it ran 5-10% slower)."""
+    stamp, stamp2, dist, pred, done, hc, gfirst, touched, bs, bss, bg, bgs, bx, bxs, pos = ws
+    n = corners.shape[0]
+    nl = lm.shape[1]
+    if not segment_blocked_fast(blocked, clear, sx, sy, gx, gy):
+        return math.sqrt((gx - sx) ** 2 + (gy - sy) ** 2)
+    if n == 0:
+        return np.inf
+    tag = 8 * q
+    n_s = _scan_into(idx, sx, sy, -1, stamp, tag + 1, False, bs, bss, narrow, 0)
+    n_g = _scan_into(idx, gx, gy, -1, stamp, tag + 2, False, bg, bgs, narrow, 0)
+    cand_s, sure_s, cand_g, sure_g = bs[:n_s], bss[:n_s], bg[:n_g], bgs[:n_g]
+    if cand_s.shape[0] == 0 or cand_g.shape[0] == 0:
+        return np.inf
+    # tag + 3 marks the goal's candidates, tag + 4 those its scan is sure about
+    dg = np.full(nl, np.inf)
+    for j in range(cand_g.shape[0]):
+        c = cand_g[j]
+        stamp[c] = tag + 4 if sure_g[j] else tag + 3
+        cx, cy = corners[c, 0], corners[c, 1]
+        if _tangent(quad[c], gx - cx, gy - cy):
+            r = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
+            for k in range(nl):
+                if lm[c, k] + r < dg[k]:
+                    dg[k] = lm[c, k] + r
+    # the ways off the graph next to the start and the goal
+    sp_s = _specials(lattice, corners, quad, narrow, wide, sx, sy)
+    sp_g = _specials(lattice, corners, quad, narrow, wide, gx, gy)
+    via_s = np.empty(0, np.int64)  # start joins: corner, through x, length
+    via_sx = np.empty(0, np.int64)
+    via_sd = np.empty(0)
+    gnext = np.empty(0, np.int64)  # goal ways c-x-g, sorted by c
+    gvia = np.empty(0, np.int64)
+    glen = np.empty(0)
+    if sp_s.shape[0] or sp_g.shape[0]:
+        for j in range(sp_s.shape[0]):
+            x = sp_s[j]
+            if segment_blocked_fast(blocked, clear, sx, sy, corners[x, 0], corners[x, 1]):
+                continue
+            ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, sx, sy, stamp2,
+                                   32 * q + j + 1, bx, bxs)
+            d0 = math.sqrt((sx - corners[x, 0]) ** 2 + (sy - corners[x, 1]) ** 2)
+            via_s = np.concatenate((via_s, ids))
+            via_sx = np.concatenate((via_sx, np.full(ids.shape[0], x, np.int64)))
+            via_sd = np.concatenate((via_sd, d0 + lens))
+        for j in range(sp_g.shape[0]):
+            x = sp_g[j]
+            if segment_blocked_fast(blocked, clear, gx, gy, corners[x, 0], corners[x, 1]):
+                continue
+            ids, lens = _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, gx, gy, stamp2,
+                                   32 * q + sp_s.shape[0] + j + 1, bx, bxs)
+            d0 = math.sqrt((gx - corners[x, 0]) ** 2 + (gy - corners[x, 1]) ** 2)
+            gnext = np.concatenate((gnext, ids))
+            gvia = np.concatenate((gvia, np.full(ids.shape[0], x, np.int64)))
+            glen = np.concatenate((glen, d0 + lens))
+        order = np.argsort(gnext)
+        gnext, gvia, glen = gnext[order], gvia[order], glen[order]
+        for j in range(gnext.shape[0] - 1, -1, -1):
+            gfirst[gnext[j]] = j
+            for k in range(nl):
+                if lm[gnext[j], k] + glen[j] < dg[k]:
+                    dg[k] = lm[gnext[j], k] + glen[j]
+    ng = gnext.shape[0]
+    nt = 0  # corners touched (each at most once)
+    nd_ = cand_s.shape[0]
+    ns = nd_ + via_s.shape[0]
+    js = np.concatenate((cand_s, via_s))
+    jp = np.concatenate((np.full(nd_, -1, np.int64), via_sx))
+    ds = np.empty(ns)
+    fs = np.empty(ns)
+    for j in range(ns):
+        c = js[j]
+        cx, cy = corners[c, 0], corners[c, 1]
+        ds[j] = math.sqrt((sx - cx) ** 2 + (sy - cy) ** 2) if j < nd_ else via_sd[j - nd_]
+        if hc[c] < 0.0:  # touched by this search (as is every corner it gives a distance)
+            touched[nt] = c
+            nt += 1
+        fs[j] = ds[j] + _bound(lm, dg, hc, c, gx, gy, cx, cy)
+    order = np.argsort(fs)
+    nxt = 0  # next start candidate in `order`
+    size = 0
+    best = np.inf
+    room = hk.shape[0]
+    while best >= 0.0:
+        top = hk[0] if size > 0 else np.inf
+        # join the start to candidates that could come before the heap's top
+        while nxt < ns:
+            j = order[nxt]
+            c = js[j]
+            f = fs[j]
+            if f > top or f >= best:
+                break
+            nxt += 1
+            if f == np.inf or ds[j] >= dist[c]:
+                continue
+            if j >= nd_ or (_tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]) and
+                            _visible(blocked, clear, sx, sy, corners[c, 0], corners[c, 1], sure_s[j])):
+                dist[c] = ds[j]
+                pred[c] = jp[j]
+                if size == room:
+                    best = -1.0
+                    break
+                size = _heap_set(hk, hv, pos, size, f, c)
+                top = hk[0]
+        if size == 0 or best < 0.0:
+            break
+        f, c, size = _heap_take(hk, hv, pos, size)
+        if f >= best:
+            break
+        if done[c]:
+            continue
+        done[c] = True
+        dc = dist[c]
+        cx, cy = corners[c, 0], corners[c, 1]
+        p = pred[c]
+        ix = cx - (sx if p < 0 else corners[p, 0])
+        iy = cy - (sy if p < 0 else corners[p, 1])
+        qc = quad[c]
+        if stamp[c] >= tag + 3:
+            hg = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
+            if dc + hg < best and _tangent(qc, gx - cx, gy - cy) and _taut(qc, ix, iy, gx - cx, gy - cy):
+                if _visible(blocked, clear, gx, gy, cx, cy, stamp[c] == tag + 4):
+                    best = dc + hg
+        if ng and gfirst[c] >= 0:
+            j = gfirst[c]
+            while j < ng and gnext[j] == c:
+                x = gvia[j]
+                if dc + glen[j] < best and _taut(qc, ix, iy, corners[x, 0] - cx, corners[x, 1] - cy):
+                    best = dc + glen[j]
+                j += 1
+        if size + indptr[c + 1] - indptr[c] > room:
+            best = -1.0
+            break
+        e0, e1 = indptr[c], indptr[c + 1]
+        if p >= 0:  # the way on lies in the other quadrant than p, where the taut edges come last
+            e0, e1 = _taut_range(corners, quad, indices, split, c, p, e0, e1)
+        for e in range(e0, e1):
+            nb = indices[e]
+            if done[nb] or not ext[e] and stamp[nb] < tag + 3 and (ng == 0 or gfirst[nb] < 0):
+                continue  # a dead end there, unless to finish at the goal
+            nd = dc + weights[e]
+            ox = corners[nb, 0] - cx
+            oy = corners[nb, 1] - cy
+            if nd < dist[nb] and _taut(qc, ix, iy, ox, oy):
+                if hc[nb] < 0.0:
+                    touched[nt] = nb
+                    nt += 1
+                h = _bound(lm, dg, hc, nb, gx, gy, cx + ox, cy + oy)
+                if nd + h < best:  # (best only falls, so a way no shorter than it never matters)
+                    dist[nb] = nd
+                    pred[nb] = c
+                    size = _heap_set(hk, hv, pos, size, nd + h, nb)
+    for j in range(nt):  # leave the scratch as it was found
+        c = touched[j]
+        dist[c] = np.inf
+        pred[c] = -1
+        done[c] = False
+        hc[c] = -1.0
+        pos[c] = -1
+    for j in range(ng):
+        gfirst[gnext[j]] = -1
+    return best
+
+
+# --- the pair searches' heap: each corner in it at most once, at pos[corner] (-1 when not in it), so
+# that a shorter way to a corner lowers its key instead of adding an entry that must be popped too
+@njit(cache=True, inline="always")
+def _heap_set(hk, hv, pos, size, key, val):
+    """Put val in the heap with `key`, or lower its key to `key` if it is there. Returns the size."""
+    i = pos[val]
+    if i < 0:
+        i = size
+        size += 1
+    while i > 0:
+        p = (i - 1) >> 1
+        if hk[p] <= key:
+            break
+        hk[i] = hk[p]
+        hv[i] = hv[p]
+        pos[hv[i]] = i
+        i = p
+    hk[i] = key
+    hv[i] = val
+    pos[val] = i
+    return size
+
+
+@njit(cache=True, inline="always")
+def _heap_take(hk, hv, pos, size):
+    """Remove the smallest key: returns (key, val, size)."""
+    key = hk[0]
+    val = hv[0]
+    pos[val] = -1
+    size -= 1
+    if size > 0:
+        k = hk[size]
+        v = hv[size]
+        i = 0
+        while True:
+            l = 2 * i + 1
+            if l >= size:
+                break
+            m = l
+            if l + 1 < size and hk[l + 1] < hk[l]:
+                m = l + 1
+            if k <= hk[m]:
+                break
+            hk[i] = hk[m]
+            hv[i] = hv[m]
+            pos[hv[i]] = i
+            i = m
+        hk[i] = k
+        hv[i] = v
+        pos[v] = i
+    return key, val, size
+
+
+@njit(cache=True, inline="always")
+def _side(quad, dx, dy):
+    """Which of a corner's two free quadrants holds direction (dx, dy) (`extendable`'s frame: 0 for
+    (+, -), 1 for (-, +), with its blocked cell towards (-1, -1); the axes split between them)."""
+    qx, qy = _blocked_side(quad)
+    return 0 if -qx * dx >= 0.0 and -qy * dy <= 0.0 else 1
+
+
+@njit(cache=True, inline="always")
+def _taut_range(corners, quad, indices, split, c, p, e0, e1):
+    """The edges e0..e1 of corner c (rows of `_csr`) that a path coming from corner p may go
+    on along taut: the other quadrant than p's, from its first edge that `_taut` accepts."""
+    cx, cy = corners[c, 0], corners[c, 1]
+    ix, iy = cx - corners[p, 0], cy - corners[p, 1]
+    if _side(quad[c], -ix, -iy) == 0:
+        e0 = split[c]
+    else:
+        e1 = split[c]
+    hi = e1
+    while e0 < hi:  # the first taut edge: `_taut` fails before it and holds from it on
+        mid = (e0 + hi) >> 1
+        b = indices[mid]
+        if _taut(quad[c], ix, iy, corners[b, 0] - cx, corners[b, 1] - cy):
+            hi = mid
+        else:
+            e0 = mid + 1
+    return e0, e1
