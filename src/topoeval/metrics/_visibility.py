@@ -734,50 +734,116 @@ def corner_neighbours_of(blocked, clear, idx, corners, live, octs_at, rows, offs
     return out
 
 
+@njit(cache=True)
+def _gather(nb, count, over, extra, offsets):
+    """A block's neighbour lists end to end, row by row (`corner_neighbours`): from nb, except the
+    rows `over` (ascending, count above nb's room), whose lists are in extra[offsets[k]:offsets[k + 1]]."""
+    out = np.empty(count.sum(), np.int32)
+    k = 0
+    j = 0
+    for r in range(count.shape[0]):
+        m = count[r]
+        if j < over.shape[0] and over[j] == r:
+            out[k:k + m] = extra[offsets[j]:offsets[j + 1]]
+            j += 1
+        else:
+            out[k:k + m] = nb[r, :m]
+        k += m
+    return out
+
+
 @njit(cache=True, parallel=True)
-def _csr(corners, quad, a, b):
-    """The symmetric graph of the edges a[i]-b[i] (each listed once) as CSR: indptr, indices,
-    weights (the edges' lengths) and split, each row in angular order (`_angle_key`; equal
-    directions by index), its quadrant 1 from split[row] on."""
+def _csr(corners, quad, count, later):
+    """The symmetric graph as CSR from each corner's later neighbours (count[a] of them, end to end
+    in `later`): indptr, indices, weights (the edges' lengths) and split, each row in angular order
+    (`_angle_key`; equal directions by index), its quadrant 1 from split[row] on."""
     n = corners.shape[0]
     indptr = np.zeros(n + 1, np.int64)
-    for i in range(a.shape[0]):
-        indptr[a[i] + 1] += 1
-        indptr[b[i] + 1] += 1
+    for a in range(n):
+        indptr[a + 1] += count[a]
+    for i in range(later.shape[0]):
+        indptr[later[i] + 1] += 1
     for r in range(n):
         indptr[r + 1] += indptr[r]
-    fill = indptr[:-1].copy()
     indices = np.empty(indptr[n], np.int64)
-    for i in range(a.shape[0]):
-        indices[fill[a[i]]] = b[i]
-        fill[a[i]] += 1
-        indices[fill[b[i]]] = a[i]
-        fill[b[i]] += 1
+    fill = indptr[:-1].copy()
+    i = 0
+    for a in range(n):  # each edge into its later end's row; the earlier end's own list comes next
+        for _ in range(count[a]):
+            b = later[i]
+            indices[fill[b]] = a
+            fill[b] += 1
+            i += 1
+    start = np.empty(n + 1, np.int64)  # where each corner's list starts in `later`
+    start[0] = 0
+    for a in range(n):
+        start[a + 1] = start[a] + count[a]
     weights = np.empty(indptr[n])
     split = np.empty(n, np.int64)
-    for r in prange(n):
-        lo, hi = indptr[r], indptr[r + 1]
-        key = np.empty(hi - lo)
-        for e in range(lo, hi):
-            c = indices[e]
-            key[e - lo] = _angle_key(quad[r], corners[c, 0] - corners[r, 0], corners[c, 1] - corners[r, 1])
-        order = np.argsort(key)
-        ids = indices[lo:hi].copy()
-        k = lo
-        for j in range(hi - lo):
-            e = lo + j
-            indices[e] = ids[order[j]]
-            i = e  # equal directions (rare: collinear edges) by index, whatever order they came in
-            while i > lo and key[order[i - lo - 1]] == key[order[j]] and indices[i - 1] > indices[i]:
-                indices[i - 1], indices[i] = indices[i], indices[i - 1]
-                i -= 1
-            if key[order[j]] < 1.5:
-                k = e + 1
-        split[r] = k
-        for e in range(lo, hi):
-            c = indices[e]
-            weights[e] = np.hypot(corners[r, 0] - corners[c, 0], corners[r, 1] - corners[c, 1])
+    chunks = min(n, 16)
+    room = 0
+    for r in range(n):
+        room = max(room, indptr[r + 1] - indptr[r])
+    for t in prange(chunks):
+        key = np.empty(2 * room)
+        ids = np.empty(room, np.int64)
+        bucket = np.empty(_BUCKETS + 1, np.int64)
+        for r in range(t, n, chunks):
+            lo, hi = indptr[r], indptr[r + 1]
+            indices[fill[r]:hi] = later[start[r]:start[r + 1]]
+            split[r] = _sort_row(corners, quad[r], r, indices, lo, hi, key, ids, bucket)
+            for e in range(lo, hi):
+                c = indices[e]
+                weights[e] = np.hypot(corners[r, 0] - corners[c, 0], corners[r, 1] - corners[c, 1])
     return indptr, indices, weights, split
+
+
+@njit(cache=True)
+def _sort_row(corners, q, r, indices, lo, hi, key, ids, bucket):
+    """Sort corner r's row indices[lo:hi] by (`_angle_key`, index); returns where its quadrant 1
+    starts. key, ids (room for a row) and bucket (room for _BUCKETS + 1) are scratch. Rows are short
+    (31 edges on average on a SLAM-like floor): the edges are first dealt into buckets of key
+    (a counting sort), then an insertion sort puts them in order within their buckets."""
+    m = hi - lo
+    bucket[:] = 0
+    split = lo
+    for j in range(m):
+        c = indices[lo + j]
+        ids[j] = c
+        key[j] = _angle_key(q, corners[c, 0] - corners[r, 0], corners[c, 1] - corners[r, 1])
+        bucket[_bucket(key[j]) + 1] += 1
+        split += key[j] < 1.5
+    for i in range(_BUCKETS):
+        bucket[i + 1] += bucket[i]
+    for j in range(m):  # key[m:] now holds the keys in bucket order
+        i = bucket[_bucket(key[j])]
+        bucket[_bucket(key[j])] += 1
+        key[m + i] = key[j]
+        indices[lo + i] = ids[j]
+    for j in range(1, m):
+        kj = key[m + j]
+        cj = indices[lo + j]
+        i = j
+        while i > 0 and (key[m + i - 1] > kj or (key[m + i - 1] == kj and indices[lo + i - 1] > cj)):
+            key[m + i] = key[m + i - 1]
+            indices[lo + i] = indices[lo + i - 1]
+            i -= 1
+        key[m + i] = kj
+        indices[lo + i] = cj
+    return split
+
+
+_BUCKETS = 18  # of `_angle_key`: 9 over [0, 1] (quadrant 0), 9 over [2, 3]
+
+
+@njit(cache=True, inline="always")
+def _bucket(key):
+    """The bucket of an `_angle_key`: eighths of each quadrant's range, in order (clamped: a key
+    outside them would only cost the insertion sort more moves)."""
+    b = int(key * 8.0)
+    if key >= 1.5:
+        b -= 7
+    return min(max(b, 0), _BUCKETS - 1)
 
 
 @njit(cache=True, inline="always")
@@ -796,8 +862,8 @@ def _angle_key(quad, dx, dy):
     return 3.0 - fy / (fy - fx)  # 2 along +y, 3 along -x
 
 
-@njit(cache=True)
-def extendable(corners, quad, indptr, indices):
+@njit(cache=True, parallel=True)
+def extendable(corners, quad, indptr, indices, split):
     """(E,) bool, for each directed CSR edge a->b: can a path coming in along it go on taut at b
     along another of b's edges? A shortest path bending at b (or passing straight through it)
     leaves it once beside each of b's two free cells (`bend_octants`), so the way on must lie in
@@ -806,39 +872,24 @@ def extendable(corners, quad, indptr, indices):
 
     In b's own frame (its blocked cell towards (-1, -1)), a way in from the quadrant (+, -) can go
     on to (-, +) only turning towards the blocked cell: the most counter-clockwise of b's edges
-    there is the one to try; from (-, +), the most clockwise one in (+, -). One thread: a pass over
-    the edges, shorter than waking the others on a busy machine."""
+    there is the one to try; from (-, +), the most clockwise one in (+, -): in the rows' angular order
+    (`_csr`), the last edge of that quadrant."""
     n = indptr.shape[0] - 1
     ext = np.zeros(indices.shape[0], np.bool_)
-    best = np.zeros((n, 4))  # the extreme edge in (+, -), then in (-, +), frame coordinates
-    has = np.zeros((n, 2), np.bool_)
-    for b in range(n):
-        qx, qy = _blocked_side(quad[b])
-        fx, fy = -qx, -qy  # frame = original times (fx, fy)
-        for e in range(indptr[b], indptr[b + 1]):
-            w = indices[e]
-            ox = fx * (corners[w, 0] - corners[b, 0])
-            oy = fy * (corners[w, 1] - corners[b, 1])
-            k = 0 if ox >= 0.0 and oy <= 0.0 else 1
-            if not has[b, k]:
-                has[b, k] = True
-                best[b, 2 * k] = ox
-                best[b, 2 * k + 1] = oy
-                continue
-            cr = best[b, 2 * k] * oy - best[b, 2 * k + 1] * ox
-            if (k == 0 and cr < 0.0) or (k == 1 and cr > 0.0):  # (+, -): clockwise; (-, +): counter-
-                best[b, 2 * k] = ox
-                best[b, 2 * k + 1] = oy
-    for a in range(n):
+    for a in prange(n):
         for e in range(indptr[a], indptr[a + 1]):
             b = indices[e]
             qx, qy = _blocked_side(quad[b])
-            fx, fy = -qx, -qy
+            fx, fy = -qx, -qy  # b's frame = original times (fx, fy)
             ix = fx * (corners[b, 0] - corners[a, 0])  # the way in, in b's frame
             iy = fy * (corners[b, 1] - corners[a, 1])
-            k = 1 if -ix >= 0.0 and -iy <= 0.0 else 0  # the quadrant other than a's
-            if has[b, k]:
-                ext[e] = _taut(0, ix, iy, best[b, 2 * k], best[b, 2 * k + 1])
+            if -ix >= 0.0 and -iy <= 0.0:  # a in (+, -): on into (-, +), b's quadrant 1
+                f = indptr[b + 1] - 1 if split[b] < indptr[b + 1] else -1
+            else:
+                f = split[b] - 1 if split[b] > indptr[b] else -1
+            if f >= 0:
+                w = indices[f]
+                ext[e] = _taut(0, ix, iy, fx * (corners[w, 0] - corners[b, 0]), fy * (corners[w, 1] - corners[b, 1]))
     return ext
 
 
@@ -864,26 +915,20 @@ class VisibilityGraph:
             return
         # in blocks of corners, so that room for many neighbours per corner costs little memory
         cap, block = NEIGHBOUR_ROOM, CORNER_BLOCK
-        a_parts, b_parts = [], []
+        counts, lists = [], []
         octs_at = octants_at(self.lattice.shape, corners, narrow)
         for lo in range(0, n, block):
             nb, count = corner_neighbours(blocked, clear, idx, corners, narrow, octs_at, cap, lo,
                                           min(n, lo + block))
-            rows = np.repeat(np.arange(lo, lo + len(count)), np.minimum(count, cap))
-            b = nb[np.arange(cap)[None, :] < np.minimum(count, cap)[:, None]].astype(np.int64)
             over = np.flatnonzero(count > cap)
-            if len(over):
-                keep = count[rows - lo] <= cap
-                offsets = np.r_[0, np.cumsum(count[over])].astype(np.int64)
-                extra = corner_neighbours_of(blocked, clear, idx, corners, narrow, octs_at, over + lo,
-                                              offsets)
-                rows = np.r_[rows[keep], np.repeat(over + lo, count[over])]
-                b = np.r_[b[keep], extra.astype(np.int64)]
-            a_parts.append(rows)
-            b_parts.append(b)
-        self.indptr, self.indices, self.weights, self.split = _csr(corners, quad, np.concatenate(a_parts),
-                                                                   np.concatenate(b_parts))
-        self.ext = extendable(corners, quad, self.indptr, self.indices)
+            offsets = np.r_[0, np.cumsum(count[over])].astype(np.int64)
+            extra = (corner_neighbours_of(blocked, clear, idx, corners, narrow, octs_at, over + lo, offsets)
+                     if len(over) else np.zeros(0, np.int32))
+            counts.append(count)
+            lists.append(_gather(nb, count, over, extra, offsets))
+        self.indptr, self.indices, self.weights, self.split = _csr(corners, quad, np.concatenate(counts),
+                                                                   np.concatenate(lists))
+        self.ext = extendable(corners, quad, self.indptr, self.indices, self.split)
 
     @property
     def csr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,0 +1,142 @@
+"""The visibility graph's assembly from the corners' neighbour lists: the lists end to end, the CSR in
+angular order and which edges can go on taut, against plain numpy definitions and the former
+pass over all edges."""
+
+import numpy as np
+import pytest
+
+from topoeval.maps import OccupancyMap
+from topoeval.metrics import _visibility as v
+from topoeval.metrics.world import GridWorld
+
+
+def noisy(h, w, seed, density):
+    rng = np.random.default_rng(seed)
+    g = (rng.random((h, w)) < density).astype(np.uint8)
+    g[h // 2, 3: w - 4] = 1
+    return g
+
+
+def tangent(quad, d):
+    """`_tangent` for an array of directions d (E, 2)."""
+    p = d[:, 0] * d[:, 1]
+    return np.where((quad == 0) | (quad == 3), p <= 0, p >= 0)
+
+
+def random_edges(rng, n, size, m):
+    """n corners on a small lattice (many collinear directions), random quadrants, and m distinct
+    edges a < b tangent at both ends, as a graph's edges are."""
+    corners = rng.integers(0, size, (n, 2)).astype(np.float64)
+    corners = np.unique(corners, axis=0)
+    corners = corners[rng.permutation(len(corners))]
+    n = len(corners)
+    quad = rng.integers(0, 4, n).astype(np.int8)
+    a, b = rng.integers(0, n, (2, m))
+    a, b = np.minimum(a, b), np.maximum(a, b)
+    d = corners[b] - corners[a]
+    ok = (a < b) & tangent(quad[a], d) & tangent(quad[b], -d)
+    pairs = np.unique(np.column_stack([a[ok], b[ok]]), axis=0)
+    return corners, quad, pairs[:, 0], pairs[:, 1]
+
+
+def csr_by_numpy(corners, quad, a, b):
+    """Each row: its neighbours by (`_angle_key`, index), their lengths, and how many have a key
+    below 1.5 (quadrant 0)."""
+    n = len(corners)
+    rows, cols = np.r_[a, b], np.r_[b, a]
+    d = corners[cols] - corners[rows]
+    key = np.array([v._angle_key(quad[r], dx, dy) for r, (dx, dy) in zip(rows, d)])
+    order = np.lexsort((cols, key, rows))
+    rows, cols, key = rows[order], cols[order], key[order]
+    indptr = np.r_[0, np.cumsum(np.bincount(rows, minlength=n))]
+    weights = np.hypot(corners[rows, 0] - corners[cols, 0], corners[rows, 1] - corners[cols, 1])
+    split = indptr[:-1] + np.bincount(rows[key < 1.5], minlength=n)
+    return indptr, cols, weights, split
+
+
+def later_lists(rng, n, a, b):
+    """The edges as each corner's later neighbours (count, lists end to end), in shuffled order."""
+    order = np.lexsort((rng.random(len(a)), a))
+    return np.bincount(a, minlength=n).astype(np.int64), b[order].astype(np.int32)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_csr_rows_in_angular_order_then_by_index(seed):
+    rng = np.random.default_rng(seed)
+    n, size, m = ((40, 8, 6000), (300, 30, 30000), (120, 12, 6000), (400, 40, 60000), (60, 6, 6000))[seed]
+    corners, quad, a, b = random_edges(rng, n, size, m)
+    count, later = later_lists(rng, len(corners), a, b)
+    got = v._csr(corners, quad, count, later)
+    want = csr_by_numpy(corners, quad, a, b)
+    for g, w in zip(got, want):
+        assert np.array_equal(g, w)
+    assert got[1].dtype == np.int64 and got[3].dtype == np.int64
+    rows = np.repeat(np.arange(len(corners)), np.diff(got[0]))
+    d = (corners[got[1]] - corners[rows]).astype(np.int64)
+    unit = d // np.gcd(d[:, 0], d[:, 1])[:, None]
+    assert len(np.unique(np.column_stack([rows, unit]), axis=0)) < len(rows)  # equal directions in a row
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_csr_of_a_graph_is_its_rows_in_angular_order(seed):
+    g = noisy(30 + 5 * seed, 40, seed, (0.05, 0.12, 0.25)[seed])
+    vg = GridWorld(OccupancyMap(g, 1.0)).visibility_graph()
+    rows = np.repeat(np.arange(len(vg.corners)), np.diff(vg.indptr))
+    up = rows < vg.indices
+    for got, want in zip((vg.indptr, vg.indices, vg.weights, vg.split),
+                         csr_by_numpy(vg.corners, vg.quad, rows[up], vg.indices[up])):
+        assert np.array_equal(got, want)
+
+
+def test_gather_takes_the_long_rows_from_their_own_lists():
+    nb = np.array([[5, 6, -1], [7, 8, 9], [-1, -1, -1], [1, 2, 3]], np.int32)
+    count = np.array([2, 4, 0, 5], np.int64)
+    over = np.array([1, 3])
+    extra = np.array([7, 8, 9, 10, 1, 2, 3, 4, 11], np.int32)
+    offsets = np.array([0, 4, 9], np.int64)
+    got = v._gather(nb, count, over, extra, offsets)
+    assert got.tolist() == [5, 6, 7, 8, 9, 10, 1, 2, 3, 4, 11]
+    assert v._gather(nb[:1], count[:1], np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(1, np.int64)).tolist() == [5, 6]
+
+
+def extendable_by_pass(corners, quad, indptr, indices):
+    """The former `extendable`: the extreme edge of each free quadrant found by a pass over each row
+    with cross products, whatever the rows' order."""
+    n = len(indptr) - 1
+    best = {}
+    for b in range(n):
+        f = -np.array(v._blocked_side(quad[b]))
+        for e in range(indptr[b], indptr[b + 1]):
+            o = f * (corners[indices[e]] - corners[b])
+            k = 0 if o[0] >= 0 and o[1] <= 0 else 1
+            if (b, k) not in best:
+                best[b, k] = o
+                continue
+            cr = best[b, k][0] * o[1] - best[b, k][1] * o[0]
+            if (k == 0 and cr < 0) or (k == 1 and cr > 0):
+                best[b, k] = o
+    ext = np.zeros(len(indices), bool)
+    for a in range(n):
+        for e in range(indptr[a], indptr[a + 1]):
+            b = indices[e]
+            f = -np.array(v._blocked_side(quad[b]))
+            i = f * (corners[b] - corners[a])
+            k = 1 if -i[0] >= 0 and -i[1] <= 0 else 0
+            if (b, k) in best:
+                ext[e] = v._taut(0, i[0], i[1], *best[b, k])
+    return ext
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_extendable_reads_the_last_edge_of_each_quadrant(seed):
+    rng = np.random.default_rng(seed + 7)
+    if seed < 2:
+        corners, quad, a, b = random_edges(rng, 150, (8, 25)[seed], 3000)
+        indptr, indices, _, split = v._csr(corners, quad, *later_lists(rng, len(corners), a, b))
+    else:
+        vg = GridWorld(OccupancyMap(noisy(30, 35, seed, 0.1 * seed), 1.0)).visibility_graph()
+        corners, quad, indptr, indices, split = vg.corners, vg.quad, vg.indptr, vg.indices, vg.split
+        assert np.array_equal(vg.ext, v.extendable(corners, quad, indptr, indices, split))
+    got = v.extendable(corners, quad, indptr, indices, split)
+    want = extendable_by_pass(corners, quad, indptr, indices)
+    assert np.array_equal(got, want) and 0 < got.sum() < len(got)
