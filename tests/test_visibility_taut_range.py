@@ -1,7 +1,7 @@
 """The searches read, at each corner, only the edges along which the path can go on taut: rows in
 angular order (`_csr`), the other quadrant than the way in, from its first taut edge on
-(`_taut_range`). Hand case, every way in on noisy grids against a plain pass over the row, and
-lengths against the slow reference."""
+(`_taut_range`), so that there they need no `_taut` test of their own. Hand case, every way in on
+noisy grids against a plain pass over the row, and lengths against the slow reference."""
 
 import math
 
@@ -38,7 +38,8 @@ def test_a_lone_cell_corner_reads_the_far_quadrant_from_the_way_in_on():
     assert row == [(4, 3), (3, 4)] and vg.split[c] == vg.indptr[c] + 1  # down the east side, then the north
     # coming in from (3, 4) along the north side, the way on turns down the east side round the cell
     p = at[(3, 4)]
-    e0, e1 = ps._taut_range(vg.corners, vg.quad, vg.indices, vg.split, c, p, vg.indptr[c], vg.indptr[c + 1])
+    nbrs = ps._pack_edges(vg.indices, vg.ext, len(vg.corners))
+    e0, e1 = ps._taut_range(vg.corners, vg.quad, nbrs, vg.split, c, p, vg.indptr[c], vg.indptr[c + 1])
     assert list(range(e0, e1)) == wanted(vg, c, p)
     assert [tuple(map(int, vg.corners[b])) for b in vg.indices[e0:e1]] == [(4, 3)]
 
@@ -49,13 +50,14 @@ def test_every_way_in_reads_exactly_the_taut_edges_of_the_other_quadrant(kind):
     g = grid(rng, 24, 30, kind)
     vg = GridWorld(OccupancyMap(g, 1.0)).visibility_graph()
     checked = 0
+    nbrs = ps._pack_edges(vg.indices, vg.ext, len(vg.corners))
     for c in range(len(vg.corners)):
         lo, hi = vg.indptr[c], vg.indptr[c + 1]
         sides = [ps._side(vg.quad[c], *(vg.corners[b] - vg.corners[c])) for b in vg.indices[lo:hi]]
         assert sides == sorted(sides) and vg.split[c] == lo + sides.count(0)
         for p in vg.indices[lo:hi]:
-            e0, e1 = ps._taut_range(vg.corners, vg.quad, vg.indices, vg.split, c, p, lo, hi)
-            assert list(range(e0, e1)) == wanted(vg, c, p)
+            e0, e1 = ps._taut_range(vg.corners, vg.quad, nbrs, vg.split, c, p, lo, hi)
+            assert list(range(e0, e1)) == wanted(vg, c, p)  # so the search needs no `_taut` test there
             checked += e1 > e0
     assert checked > 10
 

@@ -8,7 +8,11 @@ heap holds each corner at most once (a shorter way lowers the corner's key). It 
 an edge after which no edge of the far corner keeps the path taut (`extendable`) unless that corner
 may finish at the goal. Each corner's edges are stored in angular order (`_visibility._csr`): coming
 in from one of the corner's two free quadrants, a search reads only the edges of the other that keep
-the path taut, a tail of that quadrant's edges that a binary search finds (`_taut_range`).
+the path taut, a tail of that quadrant's edges that a binary search finds (`_taut_range`): all of
+them are taut, so there the search tests no tautness edge by edge. Its inner loop reads each edge as
+one int32 (the far corner and `extendable`, `_pack_edges`) and, without landmarks, computes the
+straight-line bound rather than caching it; its heap picks the smaller child without a branch. None
+of these changes the order of the searches' steps, so the lengths are the same to the bit.
 
 Coordinates are continuous cell coordinates (x = col, y = row), as in `_kernels`.
 """
@@ -18,6 +22,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numba
 from numba import njit, prange
 
 from ._kernels import _heap_pop, _heap_push, segment_blocked_fast
@@ -80,6 +85,8 @@ def landmarks(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray, k: i
 def _bound(lm, dg, hc, c, gx, gy, cx, cy):
     """Lower bound on the remaining length from corner c to the goal: the straight line, and for
     each landmark L, D(L, goal) - d(L, c) (triangle inequality on graph distances). Cached in hc."""
+    if lm.shape[1] == 0:  # the straight line alone: cheaper than a cache read at random
+        return math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
     h = hc[c]
     if h >= 0.0:
         return h
@@ -142,7 +149,6 @@ def _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, ex, ey, stam
     return ids[:k], lens[:k]
 
 
-@njit(cache=True, parallel=True)
 def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, ext,
                         split, lm, starts, goals, chunks, room):
     """Exact any-angle shortest path length for each (start, goal) pair (cell units; inf if none).
@@ -167,17 +173,29 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
     graph edges and these last steps, so the first time a corner is settled its distance is final,
     and the search is exact.
 
-    Each pair is independent: the pairs are dealt round a few chunks run in parallel (numba's
-    threads), each with its own scratch arrays that a pair leaves as it found them (it resets only
-    the entries it touched), and each result is written at its pair's index, so the lengths do not
-    depend on the number of threads or of `chunks` (a few per thread, for balance). Each chunk's
-    heap starts with `room` entries; a search that fills it is run again with four times more.
+    Each pair is independent: the pairs are dealt round a few chunks (a few per thread, for
+    balance), and the chunks round one group per thread run in parallel (numba's threads), each
+    group with its own scratch arrays (allocating them per chunk cost a few percent of the time) that
+    a pair leaves as it found them (it resets only the entries it touched); each result is written at
+    its pair's index, so the lengths do not depend on the number of threads or of `chunks`. Each
+    group's heap starts with `room` entries; a search that fills it is run again with four times
+    more.
     """
+    chunks = max(1, min(len(starts), chunks))
+    groups = max(1, min(chunks, numba.get_num_threads()))  # (read here: in compiled code it stops caching)
+    return _pair_searches(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
+                          _pack_edges(indices, ext, len(corners)), weights, split, lm, starts, goals, chunks, groups,
+                          room)
+
+
+@njit(cache=True, parallel=True)
+def _pair_searches(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, nbrs, weights, split, lm, starts,
+                   goals, chunks, groups, room):
+    """`pair_shortest_paths` with the edges packed (`_pack_edges`), in `groups` parallel groups."""
     n = corners.shape[0]
     m = starts.shape[0]
     out = np.full(m, np.inf)
-    chunks = max(1, min(m, chunks))
-    for t in prange(chunks):
+    for grp in prange(groups):
         # scratch: stamp, stamp2 (tags), dist, pred, done, hc, gfirst, touched, each pair leaves them
         # clean; what the start's, the goal's and the off-graph scans list
         ws = (np.zeros(n, np.int64), np.zeros(n, np.int64), np.full(n, np.inf), np.full(n, -1, np.int64),
@@ -187,30 +205,32 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
         hk = np.empty(max(room, 1), np.float64)
         hv = np.empty(max(room, 1), np.int64)
         q = 0
-        for i in range(t, m, chunks):
-            while True:  # a pair whose heap runs out of room is searched again with more
-                q += 1
-                d = _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights,
-                              ext, split, lm, starts[i, 0], starts[i, 1], goals[i, 0], goals[i, 1], q, ws, hk, hv)
-                if d >= 0.0:
-                    break
-                hk = np.empty(4 * hk.shape[0], np.float64)
-                hv = np.empty(4 * hv.shape[0], np.int64)
-            out[i] = d
+        for t in range(grp, chunks, groups):
+            for i in range(t, m, chunks):
+                while True:  # a pair whose heap runs out of room is searched again with more
+                    q += 1
+                    d = _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, nbrs, weights,
+                                  split, lm, starts[i, 0], starts[i, 1], goals[i, 0], goals[i, 1], q, ws, hk, hv)
+                    if d >= 0.0:
+                        break
+                    hk = np.empty(4 * hk.shape[0], np.float64)
+                    hv = np.empty(4 * hv.shape[0], np.int64)
+                out[i] = d
     return out
 
 
 @njit(cache=True, inline="always")
-def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, ext, split, lm,
+def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, nbrs, weights, split, lm,
               sx, sy, gx, gy, q, ws, hk, hv):
-    """`pair_shortest_paths` for one pair, the q-th search (from 1) of its chunk, with the chunk's
+    """`pair_shortest_paths` for one pair, the q-th search (from 1) of its group, with the group's
     scratch ws and heap (hk, hv). Returns the length, or -1 when the heap ran out of room.
 
     Scan tags are unique to the search (8 q + 1.. in stamp, 32 q + 1.. in stamp2), so stamps need
     no reset; dist, pred, done, hc and pos (each corner's place in the heap, which holds a corner
-    at most once) are reset for the corners whose bound the search cached (every corner it gave a
-    distance), gfirst for its goal ways. No array is reassigned here (that
-    cost reference counting in the inner loop: twice as slow), and it is inlined into the chunk's
+    at most once) are reset for the corners the search touched: with landmarks those whose bound it
+    cached (every corner it gave a distance among them), without, those it gave a distance (it
+    caches no bound then); gfirst for its goal ways. No array is reassigned here (that
+    cost reference counting in the inner loop: twice as slow), and it is inlined into the group's
     loop, where the scratch arrays are allocated (as a call it ran 5-10% slower)."""
     stamp, stamp2, dist, pred, done, hc, gfirst, touched, bs, bss, bg, bgs, bx, bxs, pos = ws
     n = corners.shape[0]
@@ -285,7 +305,7 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
         c = js[j]
         cx, cy = corners[c, 0], corners[c, 1]
         ds[j] = math.sqrt((sx - cx) ** 2 + (sy - cy) ** 2) if j < nd_ else via_sd[j - nd_]
-        if hc[c] < 0.0:  # touched by this search (as is every corner it gives a distance)
+        if nl and hc[c] < 0.0:  # touched by this search (as is every corner it gives a distance)
             touched[nt] = c
             nt += 1
         fs[j] = ds[j] + _bound(lm, dg, hc, c, gx, gy, cx, cy)
@@ -308,6 +328,9 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
                 continue
             if j >= nd_ or (_tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]) and
                             _visible(blocked, clear, sx, sy, corners[c, 0], corners[c, 1], sure_s[j])):
+                if not nl and dist[c] == np.inf:  # without landmarks, touched once given a distance
+                    touched[nt] = c
+                    nt += 1
                 dist[c] = ds[j]
                 pred[c] = jp[j]
                 if size == room:
@@ -346,20 +369,23 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
             break
         e0, e1 = indptr[c], indptr[c + 1]
         if p >= 0:  # the way on lies in the other quadrant than p, where the taut edges come last
-            e0, e1 = _taut_range(corners, quad, indices, split, c, p, e0, e1)
+            e0, e1 = _taut_range(corners, quad, nbrs, split, c, p, e0, e1)
         for e in range(e0, e1):
-            nb = indices[e]
-            if done[nb] or not ext[e] and stamp[nb] < tag + 3 and (ng == 0 or gfirst[nb] < 0):
+            nb = nbrs[e] >> 1
+            if done[nb] or not nbrs[e] & 1 and stamp[nb] < tag + 3 and (ng == 0 or gfirst[nb] < 0):
                 continue  # a dead end there, unless to finish at the goal
             nd = dc + weights[e]
             ox = corners[nb, 0] - cx
             oy = corners[nb, 1] - cy
-            if nd < dist[nb] and _taut(qc, ix, iy, ox, oy):
-                if hc[nb] < 0.0:
+            if nd < dist[nb] and (p >= 0 or _taut(qc, ix, iy, ox, oy)):  # (the taut range is all taut)
+                if nl and hc[nb] < 0.0:
                     touched[nt] = nb
                     nt += 1
                 h = _bound(lm, dg, hc, nb, gx, gy, cx + ox, cy + oy)
                 if nd + h < best:  # (best only falls, so a way no shorter than it never matters)
+                    if not nl and dist[nb] == np.inf:
+                        touched[nt] = nb
+                        nt += 1
                     dist[nb] = nd
                     pred[nb] = c
                     size = _heap_set(hk, hv, pos, size, nd + h, nb)
@@ -373,6 +399,18 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
     for j in range(ng):
         gfirst[gnext[j]] = -1
     return best
+
+
+@njit(cache=True)
+def _pack_edges(indices, ext, n):
+    """The CSR edges among n corners as one int32 each, far corner times 2 plus `ext`: the searches
+    read a quarter of the bytes along each row they go through, which mostly come from main memory."""
+    if n >= 1 << 30:
+        raise ValueError("too many corners for int32 edges")
+    out = np.empty(indices.shape[0], np.int32)
+    for e in range(indices.shape[0]):
+        out[e] = np.int32(indices[e]) * np.int32(2) + np.int32(ext[e])
+    return out
 
 
 # --- the pair searches' heap: each corner in it at most once, at pos[corner] (-1 when not in it), so
@@ -408,14 +446,13 @@ def _heap_take(hk, hv, pos, size):
     if size > 0:
         k = hk[size]
         v = hv[size]
+        hk[size] = np.inf  # past the last child, so that the smaller child is picked without a branch
         i = 0
         while True:
             l = 2 * i + 1
             if l >= size:
                 break
-            m = l
-            if l + 1 < size and hk[l + 1] < hk[l]:
-                m = l + 1
+            m = l + (hk[l + 1] < hk[l])
             if k <= hk[m]:
                 break
             hk[i] = hk[m]
@@ -437,9 +474,10 @@ def _side(quad, dx, dy):
 
 
 @njit(cache=True, inline="always")
-def _taut_range(corners, quad, indices, split, c, p, e0, e1):
-    """The edges e0..e1 of corner c (rows of `_csr`) that a path coming from corner p may go
-    on along taut: the other quadrant than p's, from its first edge that `_taut` accepts."""
+def _taut_range(corners, quad, nbrs, split, c, p, e0, e1):
+    """The edges e0..e1 of corner c (rows of `_csr`, nbrs from `_pack_edges`) that a path coming
+    from corner p may go on along taut: the other quadrant than p's, from its first edge that `_taut`
+    accepts (it holds for every edge from there on)."""
     cx, cy = corners[c, 0], corners[c, 1]
     ix, iy = cx - corners[p, 0], cy - corners[p, 1]
     if _side(quad[c], -ix, -iy) == 0:
@@ -449,7 +487,7 @@ def _taut_range(corners, quad, indices, split, c, p, e0, e1):
     hi = e1
     while e0 < hi:  # the first taut edge: `_taut` fails before it and holds from it on
         mid = (e0 + hi) >> 1
-        b = indices[mid]
+        b = nbrs[mid] >> 1
         if _taut(quad[c], ix, iy, corners[b, 0] - cx, corners[b, 1] - cy):
             hi = mid
         else:
