@@ -140,3 +140,81 @@ def test_extendable_reads_the_last_edge_of_each_quadrant(seed):
     got = v.extendable(corners, quad, indptr, indices, split)
     want = extendable_by_pass(corners, quad, indptr, indices)
     assert np.array_equal(got, want) and 0 < got.sum() < len(got)
+
+
+def convex_corners_by_numpy(blocked, region=None):
+    """The former `convex_corners`: the four cells of every lattice point as shifted padded grids."""
+    h, w = blocked.shape
+    pad = np.ones((h + 2, w + 2), dtype=bool)
+    pad[1:-1, 1:-1] = blocked != 0
+    sw, se, nw, ne = pad[:-1, :-1], pad[:-1, 1:], pad[1:, :-1], pad[1:, 1:]
+    one = (sw.astype(np.int8) + se + nw + ne) == 1
+    if region is not None:
+        rp = np.zeros((h + 2, w + 2), dtype=bool)
+        rp[1:-1, 1:-1] = region
+        one &= rp[:-1, :-1] | rp[:-1, 1:] | rp[1:, :-1] | rp[1:, 1:]
+    j, i = np.nonzero(one)
+    quad = np.where(sw[j, i], 0, np.where(se[j, i], 1, np.where(nw[j, i], 2, 3))).astype(np.int8)
+    return np.column_stack([i, j]).astype(np.float64), quad
+
+
+def bend_octants_by_numpy(blocked, corners, quad):
+    """The former `bend_octants`, over all corners at once."""
+    h, w = blocked.shape
+    pad = np.ones((h + 4, w + 4), dtype=bool)
+    pad[2:-2, 2:-2] = blocked != 0
+    x, y = corners[:, 0].astype(np.int64), corners[:, 1].astype(np.int64)
+    sx = np.where((quad == 0) | (quad == 2), -1, 1)
+    sy = np.where(quad <= 1, -1, 1)
+
+    def free(dx, dy):
+        return ~pad[y + (dy - 1) // 2 + 2, x + (dx - 1) // 2 + 2]
+
+    def bit(o_pos, o_neg, toward, across):
+        return (1 << (2 * np.where(toward > 0, o_pos, o_neg) + (across > 0))).astype(np.uint8)
+
+    w2, n2, s1, e1 = free(3 * sx, -sy), free(sx, -3 * sy), free(-sx, 3 * sy), free(-3 * sx, sy)
+    a_near, a_far, b_near, b_far = bit(0, 1, sx, -sy), bit(2, 3, -sy, sx), bit(2, 3, sy, -sx), bit(0, 1, -sx, sy)
+    z = np.uint8(0)
+    wide = np.where(w2, a_near, z) | np.where(n2, a_far, z) | np.where(s1, b_near, z) | np.where(e1, b_far, z)
+    narrow = (np.where(w2 & (s1 | e1), a_near, z) | np.where(n2 & s1, a_far, z)
+              | np.where(s1 & (w2 | n2), b_near, z) | np.where(e1 & w2, b_far, z))
+    return narrow.astype(np.uint8), wide.astype(np.uint8)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_corners_and_their_octants_as_by_whole_grids(seed):
+    rng = np.random.default_rng(seed + 30)
+    h, w = (int(v_) for v_ in rng.integers(1, 40, 2))
+    g = (rng.random((h, w)) < (0.05, 0.2, 0.4, 0.6, 0.9, 0.0)[seed]).astype(np.uint8)
+    region = rng.random((h, w)) < 0.3
+    for reg in (None, region):
+        got, want = v.convex_corners(g, reg), convex_corners_by_numpy(g, reg)
+        assert all(np.array_equal(a, b) and a.dtype == b.dtype for a, b in zip(got, want))
+        got, want = v.bend_octants(g, *got), bend_octants_by_numpy(g, *want)
+        assert all(np.array_equal(a, b) and a.dtype == b.dtype for a, b in zip(got, want))
+
+
+def test_stable_order_is_a_stable_argsort():
+    rng = np.random.default_rng(3)
+    key = rng.integers(0, 7, 500)
+    order = rng.permutation(500)
+    assert np.array_equal(v._stable_order(key, 7, order), order[np.argsort(key[order], kind="stable")])
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_scan_index_orders_as_by_argsort(seed):
+    rng = np.random.default_rng(seed + 40)
+    g = noisy(int(rng.integers(5, 40)), int(rng.integers(5, 40)), seed, 0.2)
+    corners = v.convex_corners(g)[0]
+    corners = corners[rng.permutation(len(corners))]
+    h, w = g.shape
+    x, y = corners[:, 0].astype(np.int64), corners[:, 1].astype(np.int64)
+    by_row = np.argsort(y * (w + 2) + x, kind="stable")
+    by_col = by_row[np.argsort(x[by_row], kind="stable")]
+    idx = v.scan_index(g, corners)
+    assert np.array_equal(idx[4], by_col) and np.array_equal(idx[9], by_row)
+    assert np.array_equal(idx[3], y[by_col]) and np.array_equal(idx[8], x[by_row])
+    assert np.array_equal(idx[2], np.searchsorted(x[by_col], np.arange(w + 2)))
+    nbr, frr = v._runs(np.ascontiguousarray(g.T))
+    assert np.array_equal(idx[5], nbr) and np.array_equal(idx[6], frr)

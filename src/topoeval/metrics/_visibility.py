@@ -44,7 +44,8 @@ _ROW_EPS = 1e-7  # lattice points within this many cells of a visible ray are ca
 _MARGIN = 1e-6  # slope margin inside a visible interval that no blocked cell's edge can be within
 _INF = np.inf
 #: neighbours stored per corner in one pass (corners with more are scanned again), and corners per pass
-NEIGHBOUR_ROOM, CORNER_BLOCK = 256, 8192
+#: (each pass wakes the threads once: on a busy machine that can cost a time slice)
+NEIGHBOUR_ROOM, CORNER_BLOCK = 256, 32768
 
 
 def convex_corners(blocked: np.ndarray, region: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -52,22 +53,43 @@ def convex_corners(blocked: np.ndarray, region: np.ndarray | None = None) -> tup
     shortest path can bend. Returns (C, 2) float coordinates (x, y) and (C,) quadrant codes of the
     blocked cell (0 SW, 1 SE, 2 NW, 3 NE). With `region`, keep corners touching a region cell."""
     h, w = blocked.shape
-    pad = np.ones((h + 2, w + 2), dtype=bool)
+    pad = np.ones((h + 2, w + 2), dtype=np.bool_)
     pad[1:-1, 1:-1] = blocked != 0
-    # lattice point (y=j, x=i) has cells SW (j-1, i-1), SE (j-1, i), NW (j, i-1), NE (j, i); in pad +1
-    sw = pad[:-1, :-1]
-    se = pad[:-1, 1:]
-    nw = pad[1:, :-1]
-    ne = pad[1:, 1:]
-    count = sw.astype(np.int8) + se + nw + ne
-    one = count == 1
+    rp = np.zeros((h + 2, w + 2) if region is not None else (1, 1), dtype=np.bool_)
     if region is not None:
-        rp = np.zeros((h + 2, w + 2), dtype=bool)
         rp[1:-1, 1:-1] = region
-        one &= rp[:-1, :-1] | rp[:-1, 1:] | rp[1:, :-1] | rp[1:, 1:]
-    j, i = np.nonzero(one)
-    quad = np.where(sw[j, i], 0, np.where(se[j, i], 1, np.where(nw[j, i], 2, 3))).astype(np.int8)
-    return np.column_stack([i, j]).astype(np.float64), quad
+    return _corner_points(pad, rp, region is not None)
+
+
+@njit(cache=True)
+def _corner_points(pad, rp, use_region):
+    """`convex_corners` on the grid padded with blocked cells (pad) and region cells (rp, with
+    use_region): lattice point (y=j, x=i) has cells SW (j-1, i-1), SE (j-1, i), NW (j, i-1) and
+    NE (j, i), in pad at + 1. Row by row, as np.nonzero gives them."""
+    nj, ni = pad.shape[0] - 1, pad.shape[1] - 1
+    code = np.empty((nj, ni), np.int8)  # the blocked cell's quadrant, -1 where not a corner
+    n = 0
+    for j in range(nj):
+        for i in range(ni):
+            sw, se, nw, ne = pad[j, i], pad[j, i + 1], pad[j + 1, i], pad[j + 1, i + 1]
+            q = -1
+            if sw + se + nw + ne == 1:
+                q = 0 if sw else 1 if se else 2 if nw else 3
+                if use_region and not (rp[j, i] or rp[j, i + 1] or rp[j + 1, i] or rp[j + 1, i + 1]):
+                    q = -1
+            code[j, i] = q
+            n += q >= 0
+    xy = np.empty((n, 2))
+    quad = np.empty(n, np.int8)
+    k = 0
+    for j in range(nj):
+        for i in range(ni):
+            if code[j, i] >= 0:
+                xy[k, 0] = i
+                xy[k, 1] = j
+                quad[k] = code[j, i]
+                k += 1
+    return xy, quad
 
 
 # Directions are grouped in eight closed octants, bit 2*o + h: o the scan cone (0 east, 1 west,
@@ -90,32 +112,57 @@ def bend_octants(blocked: np.ndarray, corners: np.ndarray, quad: np.ndarray) -> 
     Straight passes through a corner need no vertex there: the straight segment is free.
     """
     h, w = blocked.shape
-    pad = np.ones((h + 4, w + 4), dtype=bool)
+    pad = np.ones((h + 4, w + 4), dtype=np.bool_)
     pad[2:-2, 2:-2] = blocked != 0
-    x = corners[:, 0].astype(np.int64)
-    y = corners[:, 1].astype(np.int64)
-    sx = np.where((quad == 0) | (quad == 2), -1, 1)  # B lies towards (sx, sy) from the corner
-    sy = np.where(quad <= 1, -1, 1)
+    return _bend_octants(pad, corners, quad)
 
-    def free(dx, dy):  # is the cell whose centre is at corner + (dx, dy) / 2 free (odd dx, dy)?
-        return ~pad[y + (dy - 1) // 2 + 2, x + (dx - 1) // 2 + 2]
 
-    def bit(o_pos, o_neg, toward, across):  # the octant of cone `toward` (+1: o_pos), half `across`
-        o = np.where(toward > 0, o_pos, o_neg)
-        return (1 << (2 * o + (across > 0))).astype(np.uint8)
+@njit(cache=True, inline="always")
+def _octant_bit(o_pos, o_neg, toward, across):
+    """The octant of cone `toward` (+1: o_pos, else o_neg), half `across` (`bend_octants`)."""
+    o = o_pos if toward > 0 else o_neg
+    return np.uint8(1 << (2 * o + (1 if across > 0 else 0)))
 
-    # F2 across B's x-side (towards (sx, -sy)): near octant exits into w2, far into n2; F1 across
-    # B's y-side (towards (-sx, sy)): near exits into s1, far into e1
-    w2, n2 = free(3 * sx, -sy), free(sx, -3 * sy)
-    s1, e1 = free(-sx, 3 * sy), free(-3 * sx, sy)
-    a_near, a_far = bit(0, 1, sx, -sy), bit(2, 3, -sy, sx)
-    b_near, b_far = bit(2, 3, sy, -sx), bit(0, 1, -sx, sy)
-    zero = np.uint8(0)
-    wide = (np.where(w2, a_near, zero) | np.where(n2, a_far, zero) | np.where(s1, b_near, zero)
-            | np.where(e1, b_far, zero))
-    narrow = (np.where(w2 & (s1 | e1), a_near, zero) | np.where(n2 & s1, a_far, zero)
-              | np.where(s1 & (w2 | n2), b_near, zero) | np.where(e1 & w2, b_far, zero))
-    return narrow.astype(np.uint8), wide.astype(np.uint8)
+
+@njit(cache=True)
+def _bend_octants(pad, corners, quad):
+    """`bend_octants` corner by corner, on the grid padded by two blocked cells (pad)."""
+    n = corners.shape[0]
+    narrow = np.empty(n, np.uint8)
+    wide = np.empty(n, np.uint8)
+    for c in range(n):
+        x = int(corners[c, 0]) + 2
+        y = int(corners[c, 1]) + 2
+        sx = -1 if quad[c] == 0 or quad[c] == 2 else 1  # B lies towards (sx, sy) from the corner
+        sy = -1 if quad[c] <= 1 else 1
+        # is the cell whose centre is at corner + (dx, dy) / 2 free (odd dx, dy)?
+        w2 = not pad[y + (-sy - 1) // 2, x + (3 * sx - 1) // 2]
+        n2 = not pad[y + (-3 * sy - 1) // 2, x + (sx - 1) // 2]
+        s1 = not pad[y + (3 * sy - 1) // 2, x + (-sx - 1) // 2]
+        e1 = not pad[y + (sy - 1) // 2, x + (-3 * sx - 1) // 2]
+        a_near, a_far = _octant_bit(0, 1, sx, -sy), _octant_bit(2, 3, -sy, sx)
+        b_near, b_far = _octant_bit(2, 3, sy, -sx), _octant_bit(0, 1, -sx, sy)
+        wi = np.uint8(0)
+        na = np.uint8(0)
+        if w2:
+            wi |= a_near
+            if s1 or e1:
+                na |= a_near
+        if n2:
+            wi |= a_far
+            if s1:
+                na |= a_far
+        if s1:
+            wi |= b_near
+            if w2 or n2:
+                na |= b_near
+        if e1:
+            wi |= b_far
+            if w2:
+                na |= b_far
+        narrow[c] = na
+        wide[c] = wi
+    return narrow, wide
 
 
 def _runs(blocked):
@@ -152,17 +199,32 @@ def scan_index(blocked: np.ndarray, corners: np.ndarray) -> tuple:
     from the line's first corner), and the blocked cells' summed-area table."""
     h, w = blocked.shape
     nbc, frc = _runs(blocked)
-    nbr, frr = _runs(np.ascontiguousarray(blocked.T))
+    nbr, frr = _runs(blocked.T)  # (a view: the kernel reads it across, in cache-sized column chunks)
     x = corners[:, 0].astype(np.int64)
     y = corners[:, 1].astype(np.int64)
-    by_row = np.argsort(y * (w + 2) + x, kind="stable")  # (convex_corners gives them in this order)
-    by_col = by_row[np.argsort(x[by_row], kind="stable")]
+    by_row = _stable_order(y, h + 2, _stable_order(x, w + 2, np.arange(len(x))))  # by y, then x
+    by_col = _stable_order(x, w + 2, by_row)
     cptr = np.searchsorted(x[by_col], np.arange(w + 2)).astype(np.int64)
     rptr = np.searchsorted(y[by_row], np.arange(h + 2)).astype(np.int64)
     ycol, xrow = np.ascontiguousarray(y[by_col]), np.ascontiguousarray(x[by_row])
     return (nbc, frc, cptr, ycol, by_col.astype(np.int64),
             nbr, frr, rptr, xrow, by_row.astype(np.int64),
-            _first_at(ycol, cptr, w, h), _first_at(xrow, rptr, h, w), _summed_area(blocked))
+            _first_at(x, y, w, h), _first_at(y, x, h, w), _summed_area(blocked))
+
+
+@njit(cache=True)
+def _stable_order(key, n_keys, order):
+    """`order` stably sorted by key[order] (integers in 0..n_keys-1): a counting sort."""
+    start = np.zeros(n_keys + 1, np.int64)
+    for i in order:
+        start[key[i] + 1] += 1
+    for k in range(n_keys):
+        start[k + 1] += start[k]
+    out = np.empty(order.shape[0], np.int64)
+    for i in order:
+        out[start[key[i]]] = i
+        start[key[i]] += 1
+    return out
 
 
 @njit(cache=True)
@@ -178,27 +240,26 @@ def _summed_area(blocked):
     return sat
 
 
-def _first_at(pos, ptr, n_lines, n_pos):
+def _first_at(line_of, pos_of, n_lines, n_pos):
     """(n_pos + 2, n_lines + 1): at [q, l], where the first corner on lattice line l at position q
-    or after comes among the line's corners (their count if none; add ptr[l] for its index in the
-    order sorted by line, then position, `pos`); neighbouring lines side by side, as a scan reads
-    them. int16 where it fits, since the scans read it all over."""
+    or after comes among the line's corners: how many lie before q (add ptr[l] for its index in the
+    order sorted by line, then position); neighbouring lines side by side, as a scan reads them.
+    int16 where it fits, since the scans read it all over. From each corner's line and position."""
     out = np.empty((n_pos + 2, n_lines + 1), np.int16 if n_pos + 2 < 2 ** 15 else np.int32)
-    _fill_first(pos, ptr, out)
+    _fill_first(line_of, pos_of, out)
     return out
 
 
 @njit(cache=True)
-def _fill_first(pos, ptr, out):
+def _fill_first(line_of, pos_of, out):
     n_q, n_l = out.shape
-    cur = ptr[:n_l].copy()
-    for q in range(n_q):
+    at = np.zeros((n_q, n_l), out.dtype)  # corners at each position of each line
+    for i in range(line_of.shape[0]):
+        at[pos_of[i], line_of[i]] += 1
+    out[0, :] = 0
+    for q in range(1, n_q):  # counts before q: a running sum down the positions, a row at a time
         for l in range(n_l):
-            j = cur[l]
-            while j < ptr[l + 1] and pos[j] < q:
-                j += 1
-            cur[l] = j
-            out[q, l] = j - ptr[l]
+            out[q, l] = out[q - 1, l] + at[q - 1, l]
 
 
 @njit(cache=True, inline="always")
@@ -862,7 +923,7 @@ def _angle_key(quad, dx, dy):
     return 3.0 - fy / (fy - fx)  # 2 along +y, 3 along -x
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def extendable(corners, quad, indptr, indices, split):
     """(E,) bool, for each directed CSR edge a->b: can a path coming in along it go on taut at b
     along another of b's edges? A shortest path bending at b (or passing straight through it)
@@ -873,10 +934,11 @@ def extendable(corners, quad, indptr, indices, split):
     In b's own frame (its blocked cell towards (-1, -1)), a way in from the quadrant (+, -) can go
     on to (-, +) only turning towards the blocked cell: the most counter-clockwise of b's edges
     there is the one to try; from (-, +), the most clockwise one in (+, -): in the rows' angular order
-    (`_csr`), the last edge of that quadrant."""
+    (`_csr`), the last edge of that quadrant. One thread: a pass over the edges, shorter than waking
+    the others on a busy machine."""
     n = indptr.shape[0] - 1
     ext = np.zeros(indices.shape[0], np.bool_)
-    for a in prange(n):
+    for a in range(n):
         for e in range(indptr[a], indptr[a + 1]):
             b = indices[e]
             qx, qy = _blocked_side(quad[b])
