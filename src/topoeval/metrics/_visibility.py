@@ -135,7 +135,9 @@ def _bend_octants(pad, corners, quad):
         y = int(corners[c, 1]) + 2
         sx = -1 if quad[c] == 0 or quad[c] == 2 else 1  # B lies towards (sx, sy) from the corner
         sy = -1 if quad[c] <= 1 else 1
-        # is the cell whose centre is at corner + (dx, dy) / 2 free (odd dx, dy)?
+        # is the cell whose centre is at corner + (dx, dy) / 2 free (odd dx, dy)? F2 across B's
+        # x-side (towards (sx, -sy)): its near octant exits into w2 (3 sx, -sy), its far one into n2
+        # (sx, -3 sy); F1 across B's y-side (towards (-sx, sy)): near into s1, far into e1
         w2 = not pad[y + (-sy - 1) // 2, x + (3 * sx - 1) // 2]
         n2 = not pad[y + (-3 * sy - 1) // 2, x + (sx - 1) // 2]
         s1 = not pad[y + (3 * sy - 1) // 2, x + (-sx - 1) // 2]
@@ -199,7 +201,7 @@ def scan_index(blocked: np.ndarray, corners: np.ndarray) -> tuple:
     from the line's first corner), and the blocked cells' summed-area table."""
     h, w = blocked.shape
     nbc, frc = _runs(blocked)
-    nbr, frr = _runs(blocked.T)  # (a view: the kernel reads it across, in cache-sized column chunks)
+    nbr, frr = _runs(blocked.T)  # (a view: read across, with no transposed copy)
     x = corners[:, 0].astype(np.int64)
     y = corners[:, 1].astype(np.int64)
     by_row = _stable_order(y, h + 2, _stable_order(x, w + 2, np.arange(len(x))))  # by y, then x
