@@ -830,83 +830,43 @@ def _csr(corners, quad, count, later):
         indptr[r + 1] += indptr[r]
     indices = np.empty(indptr[n], np.int64)
     fill = indptr[:-1].copy()
-    i = 0
+    at = 0
     for a in range(n):  # each edge into its later end's row; the earlier end's own list comes next
         for _ in range(count[a]):
-            b = later[i]
+            b = later[at]
             indices[fill[b]] = a
             fill[b] += 1
-            i += 1
+            at += 1
     start = np.empty(n + 1, np.int64)  # where each corner's list starts in `later`
     start[0] = 0
     for a in range(n):
         start[a + 1] = start[a] + count[a]
     weights = np.empty(indptr[n])
     split = np.empty(n, np.int64)
-    chunks = min(n, 16)
-    room = 0
-    for r in range(n):
-        room = max(room, indptr[r + 1] - indptr[r])
-    for t in prange(chunks):
-        key = np.empty(2 * room)
-        ids = np.empty(room, np.int64)
-        bucket = np.empty(_BUCKETS + 1, np.int64)
-        for r in range(t, n, chunks):
-            lo, hi = indptr[r], indptr[r + 1]
-            indices[fill[r]:hi] = later[start[r]:start[r + 1]]
-            split[r] = _sort_row(corners, quad[r], r, indices, lo, hi, key, ids, bucket)
-            for e in range(lo, hi):
-                c = indices[e]
-                weights[e] = np.hypot(corners[r, 0] - corners[c, 0], corners[r, 1] - corners[c, 1])
+    for r in prange(n):
+        lo, hi = indptr[r], indptr[r + 1]
+        indices[fill[r]:hi] = later[start[r]:start[r + 1]]
+        key = np.empty(hi - lo)
+        for e in range(lo, hi):
+            c = indices[e]
+            key[e - lo] = _angle_key(quad[r], corners[c, 0] - corners[r, 0], corners[c, 1] - corners[r, 1])
+        order = np.argsort(key)
+        ids = indices[lo:hi].copy()
+        k = lo
+        for j in range(hi - lo):
+            e = lo + j
+            indices[e] = ids[order[j]]
+            i = e  # equal directions (rare: collinear edges) by index, whatever order they came in
+            while i > lo and key[order[i - lo - 1]] == key[order[j]] and indices[i - 1] > indices[i]:
+                indices[i - 1], indices[i] = indices[i], indices[i - 1]
+                i -= 1
+            if key[order[j]] < 1.5:
+                k = e + 1
+        split[r] = k
+        for e in range(lo, hi):
+            c = indices[e]
+            weights[e] = np.hypot(corners[r, 0] - corners[c, 0], corners[r, 1] - corners[c, 1])
     return indptr, indices, weights, split
-
-
-@njit(cache=True)
-def _sort_row(corners, q, r, indices, lo, hi, key, ids, bucket):
-    """Sort corner r's row indices[lo:hi] by (`_angle_key`, index); returns where its quadrant 1
-    starts. key, ids (room for a row) and bucket (room for _BUCKETS + 1) are scratch. Rows are short
-    (31 edges on average on a SLAM-like floor): the edges are first dealt into buckets of key
-    (a counting sort), then an insertion sort puts them in order within their buckets."""
-    m = hi - lo
-    bucket[:] = 0
-    split = lo
-    for j in range(m):
-        c = indices[lo + j]
-        ids[j] = c
-        key[j] = _angle_key(q, corners[c, 0] - corners[r, 0], corners[c, 1] - corners[r, 1])
-        bucket[_bucket(key[j]) + 1] += 1
-        split += key[j] < 1.5
-    for i in range(_BUCKETS):
-        bucket[i + 1] += bucket[i]
-    for j in range(m):  # key[m:] now holds the keys in bucket order
-        i = bucket[_bucket(key[j])]
-        bucket[_bucket(key[j])] += 1
-        key[m + i] = key[j]
-        indices[lo + i] = ids[j]
-    for j in range(1, m):
-        kj = key[m + j]
-        cj = indices[lo + j]
-        i = j
-        while i > 0 and (key[m + i - 1] > kj or (key[m + i - 1] == kj and indices[lo + i - 1] > cj)):
-            key[m + i] = key[m + i - 1]
-            indices[lo + i] = indices[lo + i - 1]
-            i -= 1
-        key[m + i] = kj
-        indices[lo + i] = cj
-    return split
-
-
-_BUCKETS = 18  # of `_angle_key`: 9 over [0, 1] (quadrant 0), 9 over [2, 3]
-
-
-@njit(cache=True, inline="always")
-def _bucket(key):
-    """The bucket of an `_angle_key`: eighths of each quadrant's range, in order (clamped: a key
-    outside them would only cost the insertion sort more moves)."""
-    b = int(key * 8.0)
-    if key >= 1.5:
-        b -= 7
-    return min(max(b, 0), _BUCKETS - 1)
 
 
 @njit(cache=True, inline="always")
