@@ -1,6 +1,7 @@
-"""The pair searches' cheaper inner loop: the edges packed one int32 each (far corner, `ext`), a heap
-whose pops follow the plain binary heap's order exactly (ties included), and without landmarks no
-bound cache. Hand cases, and lengths with and without landmarks against the slow reference."""
+"""The pair searches' cheaper inner loop: the edges packed one int32 each (far corner, `ext`), an 8-ary
+heap with keys lowered in place (its order among equal keys is not a binary heap's: the lengths do
+not depend on it), and without landmarks no bound cache. Hand cases, and lengths with and without
+landmarks against the slow reference."""
 
 import math
 
@@ -24,66 +25,29 @@ def test_packed_edges_hold_the_far_corner_and_whether_it_goes_on():
         ps._pack_edges(indices, ext, 1 << 30)  # corner ids that int32 could not hold doubled
 
 
-class PlainHeap:
-    """The binary heap with an index per item, as plainly written (the order the searches' heap keeps)."""
-
-    def __init__(self, n):
-        self.k, self.v, self.pos = [], [], [-1] * n
-
-    def put(self, key, val):
-        i = self.pos[val]
-        if i < 0:
-            i = len(self.k)
-            self.k.append(key)
-            self.v.append(val)
-        while i > 0 and self.k[(i - 1) // 2] > key:
-            p = (i - 1) // 2
-            self.k[i], self.v[i] = self.k[p], self.v[p]
-            self.pos[self.v[i]] = i
-            i = p
-        self.k[i], self.v[i], self.pos[val] = key, val, i
-
-    def take(self):
-        key, val = self.k[0], self.v[0]
-        self.pos[val] = -1
-        k, v = self.k.pop(), self.v.pop()
-        if self.k:
-            i, size = 0, len(self.k)
-            while 2 * i + 1 < size:
-                m = 2 * i + 1
-                if m + 1 < size and self.k[m + 1] < self.k[m]:
-                    m += 1
-                if k <= self.k[m]:
-                    break
-                self.k[i], self.v[i] = self.k[m], self.v[m]
-                self.pos[self.v[i]] = i
-                i = m
-            self.k[i], self.v[i], self.pos[v] = k, v, i
-        return key, val
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_the_heap_pops_in_the_plain_heaps_order_with_many_equal_keys(seed):
+@pytest.mark.parametrize("seed", range(6))
+def test_the_heap_takes_out_the_smallest_key_with_many_equal_keys(seed):
+    """Against a plain dict of keys: each take is a least key, its item leaves (pos -1), and keys are
+    only lowered in place (the size counts each item once). Sizes cross 8-ary levels both ways."""
     rng = np.random.default_rng(seed)
-    n = 40
-    hk, hv, pos = np.empty(n), np.empty(n, np.int64), np.full(n, -1, np.int64)
-    plain, size, keys = PlainHeap(n), 0, {}
-    for _ in range(600):
-        if size and rng.random() < 0.4:
-            got = ps._heap_take(hk, hv, pos, size)
-            size = got[2]
-            assert got[:2] == plain.take()
-            keys.pop(got[1])
-            continue
-        val = int(rng.integers(n))
-        key = float(rng.integers(0, 6))  # few keys: ties everywhere
-        if val in keys and key >= keys[val]:
-            continue  # the searches only lower a key
-        keys[val] = key
-        size = ps._heap_set(hk, hv, pos, size, key, val)
-        plain.put(key, val)
-        assert size == len(plain.k) and hk[:size].tolist() == plain.k and hv[:size].tolist() == plain.v
-    assert [p for p in pos] == plain.pos
+    n = 90
+    hk, hv, pos = np.empty(n), np.empty(n, np.int32), np.full(n, -1, np.int32)
+    size, keys = 0, {}
+    for step in range(3000):
+        if size and rng.random() < (0.3 if step < 1500 else 0.7):
+            key, val, size = ps._heap_take(hk, hv, pos, size)
+            assert key == min(keys.values()) and keys.pop(int(val)) == key and pos[val] == -1
+        else:
+            val = int(rng.integers(n))
+            key = float(rng.integers(0, 6))  # few keys: ties everywhere
+            if val in keys and key >= keys[val]:
+                continue  # the searches only lower a key
+            keys[val] = key
+            size = ps._heap_set(hk, hv, pos, size, key, val)
+        assert size == len(keys)
+        assert all(hk[(i - 1) // 8] <= hk[i] for i in range(1, size))  # the 8-ary heap order
+        assert all(pos[hv[i]] == i and hk[i] == keys[int(hv[i])] for i in range(size))
+    assert sorted(np.flatnonzero(pos >= 0).tolist()) == sorted(keys)
 
 
 @pytest.mark.parametrize("landmarks", [0, 3])

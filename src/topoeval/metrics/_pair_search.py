@@ -11,8 +11,11 @@ in from one of the corner's two free quadrants, a search reads only the edges of
 the path taut, a tail of that quadrant's edges that a binary search finds (`_taut_range`): all of
 them are taut, so there the search tests no tautness edge by edge. Its inner loop reads each edge as
 one int32 (the far corner and `extendable`, `_pack_edges`) and, without landmarks, computes the
-straight-line bound rather than caching it; its heap picks the smaller child without a branch. None
-of these changes the order of the searches' steps, so the lengths are the same to the bit.
+straight-line bound rather than caching it. Its heap is 8-ary (a third of the levels of a binary
+one, the smallest of eight children picked without a branch), which takes equal keys out in another
+order than a binary heap would: the lengths do not depend on that order (`_one_pair`), though where
+two ways to a corner are equally long up to rounding the one kept may differ, and with it the last
+bits of a length.
 
 Coordinates are continuous cell coordinates (x = col, y = row), as in `_kernels`.
 """
@@ -201,9 +204,9 @@ def _pair_searches(blocked, clear, idx, corners, quad, narrow, wide, lattice, in
         ws = (np.zeros(n, np.int64), np.zeros(n, np.int64), np.full(n, np.inf), np.full(n, -1, np.int64),
               np.zeros(n, np.bool_), np.full(n, -1.0), np.full(n, -1, np.int64), np.empty(n, np.int64),
               np.empty(n, np.int64), np.empty(n, np.bool_), np.empty(n, np.int64), np.empty(n, np.bool_),
-              np.empty(n, np.int64), np.empty(n, np.bool_), np.full(n, -1, np.int64))
+              np.empty(n, np.int64), np.empty(n, np.bool_), np.full(n, -1, np.int32))
         hk = np.empty(max(room, 1), np.float64)
-        hv = np.empty(max(room, 1), np.int64)
+        hv = np.empty(max(room, 1), np.int32)
         q = 0
         for t in range(grp, chunks, groups):
             for i in range(t, m, chunks):
@@ -214,7 +217,7 @@ def _pair_searches(blocked, clear, idx, corners, quad, narrow, wide, lattice, in
                     if d >= 0.0:
                         break
                     hk = np.empty(4 * hk.shape[0], np.float64)
-                    hv = np.empty(4 * hv.shape[0], np.int64)
+                    hv = np.empty(4 * hv.shape[0], np.int32)
                 out[i] = d
     return out
 
@@ -231,7 +234,21 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
     cached (every corner it gave a distance among them), without, those it gave a distance (it
     caches no bound then); gfirst for its goal ways. No array is reassigned here (that
     cost reference counting in the inner loop: twice as slow), and it is inlined into the group's
-    loop, where the scratch arrays are allocated (as a call it ran 5-10% slower)."""
+    loop, where the scratch arrays are allocated (as a call it ran 5-10% slower).
+
+    The length found does not depend on the order in which the heap takes out equal keys. With a
+    consistent bound A* settles each corner at its least distance whatever that order; what else
+    could depend on it is pred, the way into a corner that its tautness tests read, since the first
+    of equally long ways is kept (`nd < dist[nb]`). Take a shortest path s, c1, .., ck, g, taut at
+    every bend. Say c1..ci are settled at their distances along it and the kept ways into them,
+    followed back, make paths of those lengths (true for c1, whose way in is s or a way round one
+    corner next to s). Then the kept path to ci followed by ci+1, .., g has the shortest length too,
+    so it is taut at ci (a bend that is not can be cut short, `_taut`), the search goes on along
+    ci-ci+1, and ci+1 gets its distance along the shortest path by a kept way that is again a path
+    of that length; so on up to ck, from where the goal is tested the same way. Whichever of two
+    equally long predecessors is kept, then, loses no shorter path. (Where rounding makes two
+    lengths that differ equal, which is kept is as arbitrary in a binary heap's order as in this
+    one.)"""
     stamp, stamp2, dist, pred, done, hc, gfirst, touched, bs, bss, bg, bgs, bx, bxs, pos = ws
     n = corners.shape[0]
     nl = lm.shape[1]
@@ -413,8 +430,13 @@ def _pack_edges(indices, ext, n):
     return out
 
 
-# --- the pair searches' heap: each corner in it at most once, at pos[corner] (-1 when not in it), so
-# that a shorter way to a corner lowers its key instead of adding an entry that must be popped too
+# --- the pair searches' heap: 8-ary, each corner in it at most once, at pos[corner] (-1 when not in
+# it), so that a shorter way to a corner lowers its key instead of adding an entry that must be popped
+# too. Eight children a node: a third of a binary heap's levels (fewer moves, each of which writes the
+# moved corner's pos at random), the eight keys a step compares in one or two cache lines, and the
+# key decreases, as many as the inserts, climb fewer levels; which of equal keys comes out first
+# differs from a binary heap, which the searches do not depend on (see `_one_pair`). Positions and
+# corners are int32 (halves the bytes written at random). 4-ary measured about half the gain.
 @njit(cache=True, inline="always")
 def _heap_set(hk, hv, pos, size, key, val):
     """Put val in the heap with `key`, or lower its key to `key` if it is there. Returns the size."""
@@ -423,7 +445,7 @@ def _heap_set(hk, hv, pos, size, key, val):
         i = size
         size += 1
     while i > 0:
-        p = (i - 1) >> 1
+        p = (i - 1) >> 3
         if hk[p] <= key:
             break
         hk[i] = hk[p]
@@ -446,13 +468,27 @@ def _heap_take(hk, hv, pos, size):
     if size > 0:
         k = hk[size]
         v = hv[size]
-        hk[size] = np.inf  # past the last child, so that the smaller child is picked without a branch
         i = 0
         while True:
-            l = 2 * i + 1
-            if l >= size:
+            l = 8 * i + 1
+            if l + 7 < size:  # eight children: the smallest by a tournament, without a branch
+                m = l + (hk[l + 1] < hk[l])
+                m2 = l + 2 + (hk[l + 3] < hk[l + 2])
+                m3 = l + 4 + (hk[l + 5] < hk[l + 4])
+                m4 = l + 6 + (hk[l + 7] < hk[l + 6])
+                if hk[m2] < hk[m]:
+                    m = m2
+                if hk[m4] < hk[m3]:
+                    m3 = m4
+                if hk[m3] < hk[m]:
+                    m = m3
+            elif l < size:  # the last node with children has fewer
+                m = l
+                for j in range(l + 1, size):
+                    if hk[j] < hk[m]:
+                        m = j
+            else:
                 break
-            m = l + (hk[l + 1] < hk[l])
             if k <= hk[m]:
                 break
             hk[i] = hk[m]
