@@ -59,12 +59,6 @@ def graph_distances(indptr, indices, weights, source):
     return dist
 
 
-@njit(cache=True, parallel=True)
-def _distances_from(indptr, indices, weights, sources, out, col):
-    for i in prange(sources.shape[0]):
-        out[:, col + i] = graph_distances(indptr, indices, weights, sources[i])
-
-
 def landmarks(indptr: np.ndarray, indices: np.ndarray, weights: np.ndarray, k: int) -> np.ndarray:
     """(C, k) graph distances from k landmark corners spread farthest-first over the graph (a
     corner unreachable from every landmark so far counts as farthest), for `pair_shortest_paths`'
