@@ -17,6 +17,11 @@ order than a binary heap would: the lengths do not depend on that order (`_one_p
 two ways to a corner are equally long up to rounding the one kept may differ, and with it the last
 bits of a length.
 
+A search's start and goal scans (a quarter of its time on large floors, three quarters on open
+real maps, which the scans see far across) first cover only the ellipse round the pair in which a
+path up to `ELLIPSE` times the straight line bends, and the rest only when the search gets past
+that length (`pair_shortest_paths`).
+
 Coordinates are continuous cell coordinates (x = col, y = row), as in `_kernels`.
 """
 
@@ -29,10 +34,13 @@ import numba
 from numba import njit, prange
 
 from ._kernels import _heap_pop, _heap_push, segment_blocked_fast
-from ._visibility import _blocked_side, _in_oct, _scan_into, _tangent, _taut, _visible
+from ._visibility import _blocked_side, _in_oct, _scan_into, _tangent, _taut, _visible, scan_within
 
 #: a pair search's heap entries to start with (more when a search needs them)
 HEAP_ROOM = 1 << 14
+#: a search first scans from its ends only for the corners of paths up to this many times the straight
+#: line (`pair_shortest_paths`); 1.2 and 2 measured slower
+ELLIPSE = 1.5
 
 
 # --- landmarks ------------------------------------------------------------------------------------
@@ -147,7 +155,7 @@ def _off_graph(blocked, clear, idx, corners, quad, narrow, wide, x, ex, ey, stam
 
 
 def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, indices, weights, ext,
-                        split, lm, starts, goals, chunks, room):
+                        split, lm, starts, goals, chunks, room, ellipse=ELLIPSE):
     """Exact any-angle shortest path length for each (start, goal) pair (cell units; inf if none).
 
     A* on the visibility graph (CSR: indptr, indices, weights) of the convex corners, going on
@@ -157,6 +165,15 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
     lazily to the corners its scan lists, in increasing order of |s-c| + h(c), and only while that
     is below the best path found; whether a corner sees the goal is tested when the corner is
     settled, and only for corners the goal's scan lists.
+
+    Without landmarks, both scans first list only the corners of the ellipse |s - c| + |c - g| <=
+    `ellipse` times |s - g| (where a path that long can bend), as far as it reaches in each scan's
+    four cones, and the search runs on them until its next corner lies outside the ellipse with no
+    path that short found; then it scans in full (`_widen`) and goes on. Up to then it settles only
+    corners inside the ellipse, whose goal test the short scan made complete, and it keeps every
+    edge to a corner outside, since whether that corner sees the goal is not known yet: the search
+    settles the same corners at the same distances as one with full scans (inf: scans in full
+    from the start).
 
     The graph holds the edges in `narrow` octants at both ends (`bend_octants`); a bend at a corner
     x next to the start or goal (`_specials`) may also use x's `wide` octants: the start is joined
@@ -182,12 +199,12 @@ def pair_shortest_paths(blocked, clear, idx, corners, quad, narrow, wide, lattic
     groups = max(1, min(chunks, numba.get_num_threads()))  # (read here: in compiled code it stops caching)
     return _pair_searches(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
                           _pack_edges(indices, ext, len(corners)), weights, split, lm, starts, goals, chunks, groups,
-                          room)
+                          room, float(ellipse))
 
 
 @njit(cache=True, parallel=True)
 def _pair_searches(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, nbrs, weights, split, lm, starts,
-                   goals, chunks, groups, room):
+                   goals, chunks, groups, room, ellipse):
     """`pair_shortest_paths` with the edges packed (`_pack_edges`), in `groups` parallel groups."""
     n = corners.shape[0]
     m = starts.shape[0]
@@ -207,7 +224,8 @@ def _pair_searches(blocked, clear, idx, corners, quad, narrow, wide, lattice, in
                 while True:  # a pair whose heap runs out of room is searched again with more
                     q += 1
                     d = _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, nbrs, weights,
-                                  split, lm, starts[i, 0], starts[i, 1], goals[i, 0], goals[i, 1], q, ws, hk, hv)
+                                  split, lm, starts[i, 0], starts[i, 1], goals[i, 0], goals[i, 1], q, ws, hk, hv,
+                                  ellipse)
                     if d >= 0.0:
                         break
                     hk = np.empty(4 * hk.shape[0], np.float64)
@@ -218,7 +236,7 @@ def _pair_searches(blocked, clear, idx, corners, quad, narrow, wide, lattice, in
 
 @njit(cache=True, inline="always")
 def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr, nbrs, weights, split, lm,
-              sx, sy, gx, gy, q, ws, hk, hv):
+              sx, sy, gx, gy, q, ws, hk, hv, ellipse):
     """`pair_shortest_paths` for one pair, the q-th search (from 1) of its group, with the group's
     scratch ws and heap (hk, hv). Returns the length, or -1 when the heap ran out of room.
 
@@ -251,16 +269,28 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
     if n == 0:
         return np.inf
     tag = 8 * q
-    n_s = _scan_into(idx, sx, sy, -1, stamp, tag + 1, False, bs, bss, narrow, 0)
-    n_g = _scan_into(idx, gx, gy, -1, stamp, tag + 2, False, bg, bgs, narrow, 0)
-    cand_s, sure_s, cand_g, sure_g = bs[:n_s], bss[:n_s], bg[:n_g], bgs[:n_g]
-    if cand_s.shape[0] == 0 or cand_g.shape[0] == 0:
+    # First only the corners of the ellipse |s - c| + |c - g| <= bound, where a path up to bound long
+    # bends: the scans see far down corridors, and most of their cost is there. The rest is scanned
+    # only if the search gets past bound (`_widen`). Not with landmarks, whose goal distances need
+    # every corner that sees the goal.
+    d_sg = math.sqrt((gx - sx) ** 2 + (gy - sy) ** 2)
+    bound = ellipse * d_sg if nl == 0 else np.inf
+    ux, uy = ((gx - sx) / d_sg, (gy - sy) / d_sg) if d_sg > 0.0 else (0.0, 0.0)
+    n_s = scan_within(idx, sx, sy, stamp, tag + 1, bs, bss, _reach(d_sg, bound, ux), _reach(d_sg, bound, -ux),
+                      _reach(d_sg, bound, uy), _reach(d_sg, bound, -uy), 0)
+    n_g = scan_within(idx, gx, gy, stamp, tag + 3, bg, bgs, _reach(d_sg, bound, -ux), _reach(d_sg, bound, ux),
+                      _reach(d_sg, bound, -uy), _reach(d_sg, bound, uy), 0)
+    if bound < np.inf and (n_s == 0 or n_g == 0):  # nothing to start or finish at near by
+        bound = np.inf
+        n_s = scan_within(idx, sx, sy, stamp, tag + 2, bs, bss, bound, bound, bound, bound, 0)
+        n_g = scan_within(idx, gx, gy, stamp, tag + 4, bg, bgs, bound, bound, bound, bound, 0)
+    if n_s == 0 or n_g == 0:
         return np.inf
-    # tag + 3 marks the goal's candidates, tag + 4 those its scan is sure about
+    # tag + 5 marks the goal's candidates, tag + 6 those its scan is sure about
     dg = np.full(nl, np.inf)
-    for j in range(cand_g.shape[0]):
-        c = cand_g[j]
-        stamp[c] = tag + 4 if sure_g[j] else tag + 3
+    for j in range(n_g):
+        c = bg[j]
+        stamp[c] = tag + 6 if bgs[j] else tag + 5
         cx, cy = corners[c, 0], corners[c, 1]
         if _tangent(quad[c], gx - cx, gy - cy):
             r = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
@@ -306,21 +336,30 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
                     dg[k] = lm[gnext[j], k] + glen[j]
     ng = gnext.shape[0]
     nt = 0  # corners touched (each at most once)
-    nd_ = cand_s.shape[0]
-    ns = nd_ + via_s.shape[0]
-    js = np.concatenate((cand_s, via_s))
-    jp = np.concatenate((np.full(nd_, -1, np.int64), via_sx))
-    ds = np.empty(ns)
-    fs = np.empty(ns)
+    # the ways to join the start by: its scan's corners (jp -1), then the ways through a corner x
+    # next to it (jp x); with room for as many more as there are corners, for `_widen`
+    ns = n_s + via_s.shape[0]
+    cap = ns + (n if bound < np.inf else 0)
+    js = np.empty(cap, np.int64)
+    jp = np.empty(cap, np.int64)
+    jsure = np.zeros(cap, np.bool_)
+    js[:n_s] = bs[:n_s]
+    jsure[:n_s] = bss[:n_s]
+    jp[:n_s] = -1
+    js[n_s:ns] = via_s
+    jp[n_s:ns] = via_sx
+    ds = np.empty(cap)
+    fs = np.empty(cap)
     for j in range(ns):
         c = js[j]
         cx, cy = corners[c, 0], corners[c, 1]
-        ds[j] = math.sqrt((sx - cx) ** 2 + (sy - cy) ** 2) if j < nd_ else via_sd[j - nd_]
+        ds[j] = math.sqrt((sx - cx) ** 2 + (sy - cy) ** 2) if j < n_s else via_sd[j - n_s]
         if nl and hc[c] < 0.0:  # touched by this search (as is every corner it gives a distance)
             touched[nt] = c
             nt += 1
         fs[j] = ds[j] + _bound(lm, dg, hc, c, gx, gy, cx, cy)
-    order = np.argsort(fs)
+    order = np.empty(cap, np.int64)
+    order[:ns] = np.argsort(fs[:ns])
     nxt = 0  # next start candidate in `order`
     size = 0
     best = np.inf
@@ -337,8 +376,8 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
             nxt += 1
             if f == np.inf or ds[j] >= dist[c]:
                 continue
-            if j >= nd_ or (_tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]) and
-                            _visible(blocked, clear, sx, sy, corners[c, 0], corners[c, 1], sure_s[j])):
+            if jp[j] >= 0 or (_tangent(quad[c], sx - corners[c, 0], sy - corners[c, 1]) and
+                              _visible(blocked, clear, sx, sy, corners[c, 0], corners[c, 1], jsure[j])):
                 if not nl and dist[c] == np.inf:  # without landmarks, touched once given a distance
                     touched[nt] = c
                     nt += 1
@@ -349,7 +388,16 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
                     break
                 size = _heap_set(hk, hv, pos, size, f, c)
                 top = hk[0]
-        if size == 0 or best < 0.0:
+        if best < 0.0:
+            break
+        if bound < best and (size == 0 or hk[0] > bound) and (nxt == ns or fs[order[nxt]] > bound):
+            # no path up to bound and nothing left inside it (the heap's top, joined or not, is
+            # beyond): the rest of what the ends see, before a corner outside is settled
+            ns = _widen(idx, corners, lm, dg, hc, sx, sy, gx, gy, stamp, tag, bs, bss, bg, bgs, js, jp, jsure,
+                        ds, fs, order, nxt, ns)
+            bound = np.inf
+            continue
+        if size == 0:
             break
         f, c, size = _heap_take(hk, hv, pos, size)
         if f >= best:
@@ -363,10 +411,10 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
         ix = cx - (sx if p < 0 else corners[p, 0])
         iy = cy - (sy if p < 0 else corners[p, 1])
         qc = quad[c]
-        if stamp[c] >= tag + 3:
+        if stamp[c] >= tag + 5:
             hg = math.sqrt((gx - cx) ** 2 + (gy - cy) ** 2)
             if dc + hg < best and _tangent(qc, gx - cx, gy - cy) and _taut(qc, ix, iy, gx - cx, gy - cy):
-                if _visible(blocked, clear, gx, gy, cx, cy, stamp[c] == tag + 4):
+                if _visible(blocked, clear, gx, gy, cx, cy, stamp[c] == tag + 6):
                     best = dc + hg
         if ng and gfirst[c] >= 0:
             j = gfirst[c]
@@ -383,11 +431,14 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
             e0, e1 = _taut_range(corners, quad, nbrs, split, c, p, e0, e1)
         for e in range(e0, e1):
             nb = nbrs[e] >> 1
-            if done[nb] or not nbrs[e] & 1 and stamp[nb] < tag + 3 and (ng == 0 or gfirst[nb] < 0):
-                continue  # a dead end there, unless to finish at the goal
+            if done[nb]:
+                continue
             nd = dc + weights[e]
             ox = corners[nb, 0] - cx
             oy = corners[nb, 1] - cy
+            if not nbrs[e] & 1 and stamp[nb] < tag + 5 and (ng == 0 or gfirst[nb] < 0) and (
+                    bound == np.inf or nd + math.sqrt((gx - cx - ox) ** 2 + (gy - cy - oy) ** 2) <= bound):
+                continue  # a dead end there, unless to finish at the goal (not known yet outside the ellipse)
             if nd < dist[nb] and (p >= 0 or _taut(qc, ix, iy, ox, oy)):  # (the taut range is all taut)
                 if nl and hc[nb] < 0.0:
                     touched[nt] = nb
@@ -410,6 +461,42 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
     for j in range(ng):
         gfirst[gnext[j]] = -1
     return best
+
+
+@njit(cache=True)
+def _widen(idx, corners, lm, dg, hc, sx, sy, gx, gy, stamp, tag, bs, bss, bg, bgs, js, jp, jsure, ds, fs, order,
+           nxt, ns):
+    """`_one_pair`'s start and goal scans in full, once its search found no path up to its bound
+    and has nothing left inside it. Every corner the start sees joins the ways to join it by not yet
+    tried (order[nxt:], by their bound; one it listed before comes twice, and the second is no
+    shorter); every corner the goal sees is marked. Returns the new count of ways."""
+    m = scan_within(idx, sx, sy, stamp, tag + 2, bs, bss, np.inf, np.inf, np.inf, np.inf, 0)
+    k = ns
+    for j in range(m):
+        c = bs[j]
+        cx, cy = corners[c, 0], corners[c, 1]
+        js[k] = c
+        jp[k] = -1
+        jsure[k] = bss[j]
+        ds[k] = math.sqrt((sx - cx) ** 2 + (sy - cy) ** 2)
+        fs[k] = ds[k] + _bound(lm, dg, hc, c, gx, gy, cx, cy)
+        k += 1
+    rest = np.concatenate((order[nxt:ns], np.arange(ns, k)))
+    order[nxt:k] = rest[np.argsort(fs[rest])]
+    m = scan_within(idx, gx, gy, stamp, tag + 4, bg, bgs, np.inf, np.inf, np.inf, np.inf, 0)
+    for j in range(m):  # (after the start's scan, which restamps what it lists)
+        stamp[bg[j]] = tag + 6 if bgs[j] else tag + 5
+    return k
+
+
+@njit(cache=True, inline="always")
+def _reach(d, bound, u):
+    """How far the ellipse of foci s and g (d apart) and major axis bound extends from s along a
+    direction whose cosine with g - s is u (its support function), plus a cell against rounding."""
+    if bound == np.inf:
+        return np.inf
+    a2 = 0.25 * bound * bound
+    return 0.5 * d * u + math.sqrt(a2 * u * u + (a2 - 0.25 * d * d) * (1.0 - u * u)) + 1.0
 
 
 @njit(cache=True)

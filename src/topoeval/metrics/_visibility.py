@@ -392,9 +392,10 @@ def _lower_bound(vals, lo, hi, x):
 
 
 @njit(cache=True)
-def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag, keep, kmode):
+def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag, keep, kmode, reach):
     """Append to `out` (from n_out) the corners whose direction from p = (pa, pb) (cone
-    coordinates) has a slope in [lo0, hi0] and that no run of blocked cells shadows. Returns the
+    coordinates) has a slope in [lo0, hi0] and that no run of blocked cells shadows, up to the
+    lattice line `reach` cells beyond p along the cone's axis (at least; inf: all). Returns the
     new n_out. `out` and `sure` have room for every corner (a scan lists each at most once): an
     array that may be reassigned in the loop costs reference counting there (a third longer).
 
@@ -428,7 +429,7 @@ def _scan_cone(idx, o, pa, pb, lo0, hi0, out, sure, n_out, stamp, tag, keep, kmo
     x0 = pa
     step = 2  # strips to try to jump at once
     retry = c  # the first strip to try a jump at again
-    while k > 0:
+    while k > 0 and c - pa <= reach:
         s = _strip(o, c)
         if s < 0 or s >= n_strips:
             break  # outside the grid: all blocked
@@ -581,9 +582,24 @@ def _scan_into(idx, px, py, octs, stamp, tag, upper, out, sure, keep, kmode):
     """`scan_candidates` into the caller's out and sure (room for every corner): returns how many.
     With kmode 1, it lists only the corners c that see p in their octants keep[c] (a corner's
     `bend_octants`), since only those can be its neighbours (less than half of all it sees)."""
-    n = 0
+    return _scan_cones(idx, px, py, octs, stamp, tag, upper, out, sure, keep, kmode, _INF, _INF, _INF, _INF, 0)
+
+
+@njit(cache=True)
+def scan_within(idx, px, py, stamp, tag, out, sure, r_xp, r_xn, r_yp, r_yn, n0):
+    """What `scan_candidates` lists in every direction from point (px, py), at least the corners up
+    to r_xp cells along +x in the directions within 45 degrees of +x, and likewise along -x, +y and
+    -y (inf: all of them), appended to out and sure from n0; corners stamped with the same tag are
+    not listed again. Returns the new count."""
+    return _scan_cones(idx, px, py, -1, stamp, tag, False, out, sure, np.empty(0, np.uint8), 0,
+                       r_xp, r_xn, r_yp, r_yn, n0)
+
+
+@njit(cache=True, inline="always")
+def _scan_cones(idx, px, py, octs, stamp, tag, upper, out, sure, keep, kmode, r0, r1, r2, r3, n0):
+    n = n0
     if not (0.0 <= px <= idx[0].shape[1] and 0.0 <= py <= idx[5].shape[1]):
-        return 0  # outside the grid (or not a number): nothing is in view
+        return n  # outside the grid (or not a number): nothing is in view
     for o in range(4):
         if upper and o == 3:
             continue  # south: every direction has dy < 0
@@ -604,7 +620,8 @@ def _scan_into(idx, px, py, octs, stamp, tag, upper, out, sure, keep, kmode):
         hi = 1.0 + _SLOPE_EPS if want_h else 0.0
         if upper and o < 2:
             lo = max(lo, 0.0)  # east and west: dy >= 0
-        n = _scan_cone(idx, o, pa, pb, lo, hi, out, sure, n, stamp, tag, keep, kmode)
+        reach = r0 if o == 0 else r1 if o == 1 else r2 if o == 2 else r3
+        n = _scan_cone(idx, o, pa, pb, lo, hi, out, sure, n, stamp, tag, keep, kmode, reach)
     return n
 
 
