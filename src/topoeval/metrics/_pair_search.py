@@ -17,10 +17,10 @@ order than a binary heap would: the lengths do not depend on that order (`_one_p
 two ways to a corner are equally long up to rounding the one kept may differ, and with it the last
 bits of a length.
 
-A search's start and goal scans (a quarter of its time on large floors, three quarters on open
-real maps, which the scans see far across) first cover only the ellipse round the pair in which a
-path up to `ELLIPSE` times the straight line bends, and the rest only when the search gets past
-that length (`pair_shortest_paths`).
+A search's start and goal scans (a quarter of its time on the large SLAM-like floors, a third to
+three quarters on the real maps, whose scans see far down corridors) first cover only the ellipse
+round the pair in which a path up to `ELLIPSE` times the straight line bends, and the rest only
+when the search gets past that length (`pair_shortest_paths`).
 
 Coordinates are continuous cell coordinates (x = col, y = row), as in `_kernels`.
 """

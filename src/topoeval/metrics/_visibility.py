@@ -597,6 +597,7 @@ def scan_within(idx, px, py, stamp, tag, out, sure, r_xp, r_xn, r_yp, r_yn, n0):
 
 @njit(cache=True, inline="always")
 def _scan_cones(idx, px, py, octs, stamp, tag, upper, out, sure, keep, kmode, r0, r1, r2, r3, n0):
+    """`_scan_into` with the cones along +x, -x, +y and -y cut at r0..r3, listing from n0 on."""
     n = n0
     if not (0.0 <= px <= idx[0].shape[1] and 0.0 <= py <= idx[5].shape[1]):
         return n  # outside the grid (or not a number): nothing is in view
