@@ -280,11 +280,7 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
                       _reach(d_sg, bound, uy), _reach(d_sg, bound, -uy), 0)
     n_g = scan_within(idx, gx, gy, stamp, tag + 3, bg, bgs, _reach(d_sg, bound, -ux), _reach(d_sg, bound, ux),
                       _reach(d_sg, bound, -uy), _reach(d_sg, bound, uy), 0)
-    if bound < np.inf and (n_s == 0 or n_g == 0):  # nothing to start or finish at near by
-        bound = np.inf
-        n_s = scan_within(idx, sx, sy, stamp, tag + 2, bs, bss, bound, bound, bound, bound, 0)
-        n_g = scan_within(idx, gx, gy, stamp, tag + 4, bg, bgs, bound, bound, bound, bound, 0)
-    if n_s == 0 or n_g == 0:
+    if bound == np.inf and (n_s == 0 or n_g == 0):  # (inside the ellipse, `_widen` looks further)
         return np.inf
     # tag + 5 marks the goal's candidates, tag + 6 those its scan is sure about
     dg = np.full(nl, np.inf)
@@ -343,11 +339,11 @@ def _one_pair(blocked, clear, idx, corners, quad, narrow, wide, lattice, indptr,
     js = np.empty(cap, np.int64)
     jp = np.empty(cap, np.int64)
     jsure = np.zeros(cap, np.bool_)
-    js[:n_s] = bs[:n_s]
-    jsure[:n_s] = bss[:n_s]
-    jp[:n_s] = -1
-    js[n_s:ns] = via_s
-    jp[n_s:ns] = via_sx
+    for j in range(ns):  # (a loop: numba's parallel array analysis misjudges these slices' sizes)
+        if j < n_s:
+            js[j], jp[j], jsure[j] = bs[j], -1, bss[j]
+        else:
+            js[j], jp[j] = via_s[j - n_s], via_sx[j - n_s]
     ds = np.empty(cap)
     fs = np.empty(cap)
     for j in range(ns):

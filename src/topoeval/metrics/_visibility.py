@@ -255,13 +255,12 @@ def _first_at(line_of, pos_of, n_lines, n_pos):
 @njit(cache=True)
 def _fill_first(line_of, pos_of, out):
     n_q, n_l = out.shape
-    at = np.zeros((n_q, n_l), out.dtype)  # corners at each position of each line
-    for i in range(line_of.shape[0]):
-        at[pos_of[i], line_of[i]] += 1
-    out[0, :] = 0
+    out[:] = 0
+    for i in range(line_of.shape[0]):  # each corner counts from the position after its own
+        out[pos_of[i] + 1, line_of[i]] += 1
     for q in range(1, n_q):  # counts before q: a running sum down the positions, a row at a time
         for l in range(n_l):
-            out[q, l] = out[q - 1, l] + at[q - 1, l]
+            out[q, l] += out[q - 1, l]
 
 
 @njit(cache=True, inline="always")
